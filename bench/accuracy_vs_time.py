@@ -48,8 +48,13 @@ Sections (each prints a table; ``--json FILE`` writes everything):
                log(h) at the tightest tolerance (error against theory where it applies and
                is above its floor, else against the finest run).
 ``tolerance``  Per case and mesh: time(1e-10) / time(1e-3) and the error at each.
+``richardson`` The error estimate ``simulate`` returns with ``mesh.estimate_error`` (a
+               companion solve at 2 h, Richardson with order p = 2), evaluated from the sweep's
+               own (h, 2 h) pairs at tolerance 1e-8 (the same meshes the companion would use),
+               against the known error (theory where it applies, else the finest run).
 ``preset study`` Per mesh fraction, every case's error at the default tolerance 1e-8, and the
-               coarsest fraction meeting each preset target (5 %, 2 %, 0.5 %) on all cases.
+               coarsest fraction that, with every finer one, meets each preset target
+               (5 %, 2 %, 0.5 %) on all cases (and on all but ``rolled_ribbon``).
 
 Wall-clock timings on a shared machine are noisy: compare ratios within one run. Sweep runs
 shorter than 2 s are repeated (3 in all) and timed by the fastest repeat.
@@ -301,8 +306,10 @@ def observed_order(rows, log=print):
                 continue
             h = np.array([p[0] for p in pts])
             e = np.array([p[1] for p in pts])
-            floor = 1e-5 if kind == "error" and name == "clt_small_plate" else 0.0
-            ok = e > max(floor, 1e-12)
+            # below ~1e-6 the differences are at the solver-tolerance / round-off level, and
+            # the small CLT plate's error against theory is its finite-strain floor (~2 eps)
+            floor = 1e-5 if kind == "error" and name == "clt_small_plate" else 1e-6
+            ok = e > floor
             spread = float(e.max() / max(e.min(), 1e-300))
             if ok.sum() >= 2 and spread > 1.5:
                 p = float(np.polyfit(np.log(h[ok]), np.log(e[ok]), 1)[0])
@@ -342,12 +349,17 @@ def preset_study(rows, log=print):
     out = dict(tolerance=tol, table=table, coarsest={})
     for p, target in TARGETS.items():
         for strict in (True, False):
-            ok = [t["fraction"] for t in table
-                  if all(e < target for n, e in t["errors"].items()
-                         if strict or n != "rolled_ribbon")]
+            # the coarsest fraction at which it and every finer one meet the target
+            best = None
+            for t in sorted(table, key=lambda t: t["fraction"]):  # finest first
+                if all(e < target for n, e in t["errors"].items()
+                       if strict or n != "rolled_ribbon"):
+                    best = t["fraction"]
+                else:
+                    break
             key = p if strict else f"{p} (without rolled_ribbon)"
-            out["coarsest"][key] = max(ok) if ok else None
-    log("  coarsest fraction meeting each target: " + ", ".join(
+            out["coarsest"][key] = best
+    log("  coarsest fraction meeting each target (and every finer one): " + ", ".join(
         f"{k} {'none' if v is None else '1/' + format(1 / v, '.0f')}"
         for k, v in out["coarsest"].items()))
     return out
@@ -375,6 +387,35 @@ def tolerance_savings(rows, log=print):
             log(f"  {name:18} {h:7.4f} {rl['vertices']:6d} {rl['iterations']:5d} "
                 f"{rh['iterations']:5d} {rl['time_s']:6.2f} {rh['time_s']:6.2f} "
                 f"{row['ratio_loose_over_tight']:9.2f} {_pct(rl[key]):>9} {_pct(rh[key]):>9}")
+    return out
+
+
+def richardson_check(rows, tol=1e-8, log=print):
+    """Estimated vs known error for every (h, 2 h) pair of the sweep at tolerance ``tol``."""
+    from solver.simulate import RICHARDSON_ORDER
+
+    f = 1.0 / (2.0**RICHARDSON_ORDER - 1.0)
+    at = {(r["case"], round(1.0 / r["fraction"])): r for r in rows if r["tolerance"] == tol}
+    out = []
+    log(f"\n[richardson] estimate (S_h - S_2h) / (2^p - 1), p = {RICHARDSON_ORDER:g}, "
+        f"tolerance {tol:.0e}, against the known error")
+    log(f"  {'case':18} {'h/sqrtA':>8} {'verts':>6} {'estimate':>9} {'known':>9} {'ratio':>6}")
+    for (name, n), r in sorted(at.items()):
+        c = at.get((name, n // 2)) if n % 2 == 0 else None
+        if c is None:
+            continue
+        big = max(abs(r["k1"]), abs(r["k2"]))
+        est = f * max(abs(r["k1"] - c["k1"]), abs(r["k2"] - c["k2"])) / big
+        # the small CLT plate's error against theory is a mesh-independent finite-strain
+        # offset (~2 eps), not a discretization error: compare it with the finest run
+        kind = "theory" if r["error"] is not None and name != "clt_small_plate" else "finest"
+        known = r["error"] if kind == "theory" else r["error_vs_finest"]
+        row = dict(case=name, fraction=r["fraction"], vertices=r["vertices"],
+                   coarse_vertices=c["vertices"], estimate=est, known=known, against=kind,
+                   ratio=est / known if known > 0 else None)
+        out.append(row)
+        log(f"  {name:18} 1/{n:<6d} {r['vertices']:6d} {_pct(est):>9} {_pct(known):>9} "
+            f"{'-' if row['ratio'] is None else format(row['ratio'], '.2f'):>6}")
     return out
 
 
@@ -475,6 +516,7 @@ def main(argv=None) -> int:
     order = observed_order(rows)
     tol_rows = tolerance_savings(rows)
     study = preset_study(rows)
+    richardson = richardson_check(rows)
     info["bench_wall_s"] = time.perf_counter() - t0
     print(f"\nbenchmark wall time {info['bench_wall_s']:.1f} s")
     if args.plot:
@@ -482,7 +524,7 @@ def main(argv=None) -> int:
         print(f"Pareto plot written to {args.plot}")
     if args.json:
         out = dict(info=info, rows=rows, references=refs, presets=presets, order=order,
-                   tolerance=tol_rows, preset_study=study)
+                   tolerance=tol_rows, preset_study=study, richardson=richardson)
         with open(args.json, "w", encoding="utf-8") as f:
             json.dump(_finite(out), f, indent=1, allow_nan=False, default=str)
         print(f"rows written to {args.json}")

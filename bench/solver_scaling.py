@@ -4,30 +4,38 @@ Workloads (N = number of vertices, a square grid of side n = sqrt(N)):
 
 ``net``    A sagging spring net on the unit square: structural springs (grid edges) at
            rest length 0.9 h (in tension), one diagonal per square at rest length
-           1.05 sqrt(2) h (in compression), the four corners held by stiff anchors, a
-           total weight W_NET spread over the vertices as dead loads (-z). Start: flat.
-           The compressed diagonals have indefinite element Hessians although the
-           assembled Hessian is positive definite near the equilibrium; this is what
-           separates ``hessian="exact"`` from ``hessian="projected"``.
+           1.08 sqrt(2) h (in compression), the boundary vertices held by stiff anchors
+           (``--net-support corners`` holds only the four corners: see NET_SUPPORT for
+           why that is not the default), a total weight W_NET spread over the vertices
+           as dead loads (-z). Start: flat (a compressed, nearly unstable state: the first
+           Newton steps need the PSD fallback). The compressed diagonals have indefinite
+           element Hessians although the assembled Hessian is positive definite near the
+           equilibrium; this is what separates ``hessian="exact"`` from ``"projected"``.
 ``sheet``  A cantilever: a triangulated unit square (two triangles per grid square) with
            an isotropic ``Membrane`` (E t, nu) and ``Hinges.from_mesh`` (D = E t^3 /
-           (12 (1 - nu^2))); the edge x = 0 clamped by stiff anchors on its first two
-           vertex columns (one column alone would be a pin line, not a clamp); a uniform
-           transverse load of total W_SHEET (-z), large deflection. Start: flat.
+           (12 (1 - nu^2))); the edge x = 0 clamped by anchors (stiffness E t) on its
+           first two vertex columns (one column alone would be a pin line, not a clamp);
+           a uniform transverse load of total W_SHEET (-z), large deflection. Start: flat.
 
 For each (workload, N): Newton iterations, time per iteration split into assembly /
 factorization / solve / line search (``result.timing``), total time, final residual and
 status; then the same problem with ``scipy.optimize.minimize(method="L-BFGS-B")`` on the
 same energy and gradient (``System.assemble(order=1)``: one pass for both), stopped by a
 callback as soon as the gradient 2-norm reaches the one Newton ended with (gtol, ftol
-set to 0 so that scipy does not stop earlier on its own criteria). Also
-``hessian="projected"`` versus ``"exact"`` on the net, with residual histories.
+set to 0 so that scipy does not stop earlier on its own criteria; it still stops when
+the energy no longer decreases in floating point, reported as "stagnated"), or at a
+CPU-time cap (``--lbfgs-max-time``). The L-BFGS-B / Newton ratio is taken in CPU time
+(``time.process_time``, all threads) at common residual levels, because the benchmark
+machine may be shared; a ratio ">x" means L-BFGS-B never reached that level. Also
+``hessian="projected"`` versus ``"exact"`` on the net, with residual histories, and,
+with ``--compare-backends``, CHOLMOD versus SuperLU.
 
 Usage::
 
     python bench/solver_scaling.py --quick           # 1k, 4k
     python bench/solver_scaling.py                   # 1k, 4k, 16k, 64k
     python bench/solver_scaling.py --sizes 1k,16k --json out.json
+    python bench/solver_scaling.py --compare-backends --profile 64k   # what was reported
 """
 
 from __future__ import annotations
@@ -57,6 +65,17 @@ from solver.linalg import available_backends  # noqa: E402
 from solver.terms import Anchors, Hinges, Loads, Membrane, Springs  # noqa: E402
 
 W_NET = 0.5  # total weight of the net
+# Net support. With the four corners only (the first design) the net is not a
+# well-posed benchmark at fine meshes: the free edges carry no tension across them, the
+# springs there end up compressed and wrinkle at the mesh scale. Measured at N = 64k:
+# the exact Hessian is indefinite from iteration 3 on (lowest eigenvalues -9.4e-4,
+# -5.7e-4, -2.6e-4 at iteration 40, all three modes within 5% of the free edges), Newton
+# runs on the projected model and reaches only residual 4.8e-6 in 200 iterations; the
+# corner springs are stretched 19x (point supports of a membrane are singular) and the
+# equilibrium energy keeps changing with N. Anchoring the whole boundary keeps the net
+# in biaxial tension at every N; the compressed diagonals then give indefinite element
+# Hessians inside a positive definite assembled Hessian, the exact-vs-projected case.
+NET_SUPPORT = "boundary"
 E_SHEET, NU_SHEET, T_SHEET = 1.0e3, 0.3, 0.01  # modulus, Poisson ratio, thickness
 W_SHEET_FACTOR = 10.0  # total load = factor * D; the linear tip deflection would be 1.25
 ANCHOR_FACTOR = 1e3  # anchor stiffness relative to the element stiffness scale
@@ -83,7 +102,10 @@ def side(N: int) -> int:
 
 
 # ------------------------------------------------------------------------ workloads
-def sagging_net(N: int):
+def sagging_net(N: int, support: str | None = None):
+    """Spring net; ``support`` "boundary" (default) anchors every boundary vertex,
+    "corners" only the four corners (see NET_SUPPORT)."""
+    support = support or NET_SUPPORT
     n = side(N)
     V = grid(n)
     h = 1.0 / (n - 1)
@@ -92,17 +114,26 @@ def sagging_net(N: int):
     ver = np.c_[idx[:-1, :].ravel(), idx[1:, :].ravel()]
     dia = np.c_[idx[:-1, :-1].ravel(), idx[1:, 1:].ravel()]
     s = System(n * n)
-    k = 1.0  # force per unit strain... per spring: membrane stiffness ~ k, mesh-independent
+    # k in force per length per spring: the membrane stiffness of the net is ~k whatever h
+    k = 1.0
     struct = np.r_[hor, ver]
     s.add(Springs(struct[:, 0], struct[:, 1], 0.9 * h, k, name="struct"))
-    s.add(Springs(dia[:, 0], dia[:, 1], 1.05 * math.sqrt(2) * h, 0.5 * k, name="diagonal"))
+    s.add(Springs(dia[:, 0], dia[:, 1], 1.08 * math.sqrt(2) * h, k, name="diagonal"))
     X0 = np.c_[V, np.zeros(n * n)]
-    corners = np.array([idx[0, 0], idx[0, -1], idx[-1, 0], idx[-1, -1]])
-    s.add(Anchors(corners, X0[corners], ANCHOR_FACTOR * k))
+    if support == "corners":
+        held = np.array([idx[0, 0], idx[0, -1], idx[-1, 0], idx[-1, -1]])
+    elif support == "boundary":
+        ring = np.zeros((n, n), bool)
+        ring[0, :] = ring[-1, :] = ring[:, 0] = ring[:, -1] = True
+        held = idx[ring]
+    else:
+        raise ValueError(f"unknown net support {support!r}")
+    s.add(Anchors(held, X0[held], ANCHOR_FACTOR * k))
     f = np.zeros((n * n, 3))
     f[:, 2] = -W_NET / (n * n)
     s.add(Loads(np.arange(n * n), f))
-    return s, X0, dict(n_vertices=n * n, side=n, n_springs=len(struct) + len(dia))
+    return s, X0, dict(n_vertices=n * n, side=n, n_springs=len(struct) + len(dia),
+                       support=support)
 
 
 def cantilever_sheet(N: int):
@@ -320,11 +351,13 @@ def _profile_summary(prof, limit=22):
 
 
 def main(argv=None):
+    global NET_SUPPORT
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--sizes", default="1k,4k,16k,64k",
                     help="vertex counts, comma separated (k = 1024); default 1k,4k,16k,64k")
     ap.add_argument("--quick", action="store_true", help="only 1k and 4k")
     ap.add_argument("--workloads", default="net,sheet")
+    ap.add_argument("--net-support", default=NET_SUPPORT, choices=["boundary", "corners"])
     ap.add_argument("--lbfgs-all", action="store_true", help="run L-BFGS-B above 16k too")
     ap.add_argument("--lbfgs-max-time", type=float, default=600.0,
                     help="CPU-time cap (s) per L-BFGS-B run; default 600")
@@ -342,6 +375,7 @@ def main(argv=None):
                          "a summary")
     ap.add_argument("--json", default=None, metavar="FILE")
     args = ap.parse_args(argv)
+    NET_SUPPORT = args.net_support
 
     sizes = parse_sizes("1k,4k" if args.quick else args.sizes)
     prof_N = side(parse_sizes(args.profile)[0]) ** 2 if args.profile else None

@@ -42,9 +42,11 @@ from scipy.optimize import brentq, minimize, minimize_scalar  # noqa: E402
 
 import solver  # noqa: E402
 from tests.reference import (  # noqa: E402
-    Q_bar,
     angle_diff,
+    bilayer_finite_strain,
+    clt_abd,
     clt_free_curvature,
+    clt_free_state,
     principal_curvatures_2d,
     timoshenko_curvature,
 )
@@ -81,49 +83,13 @@ def _ref_plies(mats_angles_h_shrink):
                  e1=green(sf), e2=green(st)) for m, a, h, st, sf in mats_angles_h_shrink]
 
 
-def abd(plies):
-    """CLT A, B, D (standard convention N = A eps + B kappa) and eigenstrain resultants."""
-    H = sum(p["h"] for p in plies)
-    z = -H / 2
-    A, B, D = np.zeros((3, 3)), np.zeros((3, 3)), np.zeros((3, 3))
-    N, M = np.zeros(3), np.zeros(3)
-    for p in plies:
-        z0, z1 = z, z + p["h"]
-        Q = Q_bar(p["E1"], p["E2"], p["G12"], p["nu12"], p["theta"])
-        t = np.deg2rad(p["theta"])
-        c, s = np.cos(t), np.sin(t)
-        e1, e2 = p["e1"], p["e2"]
-        e = np.array([e1 * c * c + e2 * s * s, e1 * s * s + e2 * c * c, 2 * (e1 - e2) * s * c])
-        A += Q * (z1 - z0)
-        B += Q * (z1**2 - z0**2) / 2
-        D += Q * (z1**3 - z0**3) / 3
-        N += Q @ e * (z1 - z0)
-        M += Q @ e * (z1**2 - z0**2) / 2
-        z = z1
-    return A, B, D, N, M
-
-
-def clt_natural(plies):
-    """(mid-plane natural strain (3,), natural curvature K (3,), product's sign)."""
-    A, B, D, N, M = abd(plies)
-    sol = np.linalg.solve(np.block([[A, B], [B, D]]), np.r_[N, M])
-    K = np.asarray(clt_free_curvature(plies))
-    assert np.allclose(K, -sol[3:], rtol=1e-9, atol=1e-14)
-    return sol[:3], K
-
-
 def clt_geometric_x(plies):
     """Geometric curvature of the natural cylinder about y: K_xx / (1 + 2 eps*_xx).
 
     K is the second fundamental form per reference length^2 (docs/model.md); along x the
     natural mid-surface is stretched by (1 + 2 eps*_xx)^(1/2)."""
-    e, K = clt_natural(plies)
+    e, K = clt_free_state(plies)
     return float(K[0] / (1.0 + 2.0 * e[0]))
-
-
-def bilayer_exact(eps):
-    """k t / eps of the equal isotropic bilayer in this model (finite strain, exact)."""
-    return 1.5 * (1 - eps / 2) / (1 - eps + eps * eps / 2)
 
 
 class PlateRitz:
@@ -138,7 +104,7 @@ class PlateRitz:
     """
 
     def __init__(self, plies, L, kind="uniform", n=10, ng=24):
-        self.A, self.B, self.D, self.N, self.M = abd(plies)
+        self.A, self.B, self.D, self.N, self.M = clt_abd(plies)
         g, wq = np.polynomial.legendre.leggauss(ng)
         X, Y = np.meshgrid(g * L / 2, g * L / 2, indexing="ij")
         self.x, self.y = X.ravel(), Y.ravel()
@@ -190,7 +156,7 @@ def ritz_crossply(mat, kind, t=0.2, eps=EPS, xs=()):
 
     k = |K*_xx| = |K*_yy|, the linear-theory (CLT) curvature. Returns dict(xc, curve)."""
     pl = crossply_plies(mat, t, eps)
-    _, K = clt_natural(pl)
+    _, K = clt_free_state(pl)
     k = abs(K[0])
     s = math.sqrt(t / k)
 
@@ -276,7 +242,9 @@ def sim(scene, mesh=DEFAULT, keep_mesh=False, guess="linear"):
     out = dict(status=r.status, iterations=int(r.iterations),
                vertices=int(r.diagnostics["vertices"]), k1=float(r.summary.k1),
                k2=float(r.summary.k2), dir1_angle=float(r.summary.dir1_angle),
-               time_s=time.perf_counter() - t0)
+               time_s=time.perf_counter() - t0,
+               load_steps=int(r.diagnostics.get("load_steps") or 0),
+               plain_status=r.diagnostics.get("plain_newton_status"))
     if keep_mesh:
         d = r.to_dict()
         out["mesh"] = dict(vertices=d["mesh"]["vertices"], faces=d["mesh"]["faces"],
@@ -339,7 +307,7 @@ def fig5b(ts, widths):
         for t in ts:
             r = sim(ribbon(t, ("carbon_epoxy", 0.0, EPS), ("carbon_epoxy", 90.0, EPS), width=w))
             pl = _ref_plies([(CARBON, 0.0, t / 2, EPS, 0.0), (CARBON, 90.0, t / 2, EPS, 0.0)])
-            _, K = clt_natural(pl)
+            _, K = clt_free_state(pl)
             k1c, k2c, angc = principal_curvatures_2d(K)
             k = max(abs(k1c), abs(k2c))
             rows.append(dict(w=w, t=t, sim=r, clt_k1=float(k1c), clt_k2=float(k2c),
@@ -361,7 +329,7 @@ def fig7(angles, sides):
         for a in angles:
             r = sim(setup4_scene(a, side=side))
             pl = _ref_plies([(CARBON, 0.0, 0.2, EPS, 0.0), (CARBON, a, 0.2, EPS, 0.0)])
-            _, K = clt_natural(pl)
+            _, K = clt_free_state(pl)
             k1c, k2c, angc = principal_curvatures_2d(K)
             rows.append(dict(side=side, angle=a, sim=r, clt_k1=float(k1c), clt_k2=float(k2c),
                              clt_angle=float(angc)))
@@ -382,16 +350,18 @@ CROSSPLY_QUOTED = {"isotropic nu=0.3": 7.07, "isotropic nu=0": 5.41, "E1/E2=5": 
 
 
 def crossply_scene(mat, x, t=0.2, eps=EPS):
-    k = abs(clt_natural(crossply_plies(mat, t, eps))[1][0])
+    k = abs(clt_free_state(crossply_plies(mat, t, eps))[1][0])
     L = x * math.sqrt(t / k)
     shrink = {"transverse": eps, "fiber": 0.0}
     return {"surface": {"kind": "plate", "length": L, "width": L},
             "plies": [ply(t / 2, mat, 0.0, shrink), ply(t / 2, mat, 90.0, shrink)]}, L, k
 
 
-def onset(run, lo, hi, thresh=0.1, steps=6, extra=(0.1, 0.25, 0.5)):
-    """Bisection on x for asym > thresh, then points beyond it; fit asym^2 = c (x - x0)."""
-    samples = {}
+def onset(run, lo, hi, thresh=0.1, steps=6, extra=(0.1, 0.25, 0.5), known=()):
+    """Bisection on x for asym > thresh, then points beyond it; fit asym^2 = c (x - x0).
+
+    ``known``: samples already computed (dicts with ``x``), reused instead of rerun."""
+    samples = {s["x"]: s for s in known}
 
     def f(x):
         if x not in samples:
@@ -437,10 +407,11 @@ def crossply(mats, curve_xs, div=28, check_div=40):
                 f"asym={r['asym']:.3f} it={r['iterations']} {r['status']} {r['time_s']:.1f}s")
             return r
 
-        on = onset(run, 4.5, 6.5, steps=5)
+        curve = [run(x) for x in curve_xs] if name == "isotropic nu=0.3" else []
+        on = onset(run, 4.5, 6.5, steps=5, known=curve)
         res = dict(ritz_uniform=ru, ritz_hyer=rh, onset=on, div=div)
         if name == "isotropic nu=0.3":
-            res["curve"] = [run(x) for x in curve_xs]
+            res["curve"] = curve
             if check_div:
                 log(f"    mesh check: L/{check_div}")
                 res["onset_check"] = onset(lambda x: run(x, check_div), 5.5, 6.5, steps=4,
@@ -457,7 +428,7 @@ def finite_strain(epss, t=1.0, extra=((0.1, 0.2),)):
         sh = {"transverse": eps, "fiber": 0.0}
         r = sim(ribbon(t, (RESIN, 0.0, 0.0), (RESIN, 90.0, sh)))
         rows.append(dict(eps=eps, t=t, sim=r, ratio=r["k1"] * t / eps))
-        log(f"  eps={eps:.3f} t={t} k t/eps={r['k1'] * t / eps:.4f} exact {bilayer_exact(eps):.4f}"
+        log(f"  eps={eps:.3f} t={t} k t/eps={r['k1'] * t / eps:.4f} exact {bilayer_finite_strain(eps):.4f}"
             f" brief {1.5 / (1 - eps / 2):.4f}")
     for eps, tt in extra:
         sh = {"transverse": eps, "fiber": 0.0}
@@ -470,7 +441,7 @@ def finite_strain(epss, t=1.0, extra=((0.1, 0.2),)):
 
 def strip_scene(x, aspect, t=0.2, eps=EPS, mat=RESIN):
     pl = _ref_plies([(mat, -45.0, t / 2, eps, 0.0), (mat, 45.0, t / 2, eps, 0.0)])
-    _, K = clt_natural(pl)
+    _, K = clt_free_state(pl)
     k1, k2, _ = principal_curvatures_2d(K)
     k = float(max(abs(k1), abs(k2)))
     w = x * math.sqrt(t / k)
@@ -491,7 +462,7 @@ def strips(curve_xs, aspect=4.0, div=12, checks=((6.0, 12), (4.0, 16))):
         return r
 
     curve = [run(x) for x in curve_xs]
-    on = onset(run, 4.0, 5.0, steps=4)
+    on = onset(run, 4.0, 5.0, steps=4, known=curve)
     log(f"  strips: onset bracket {on['bracket']}, x0 = {on['x0']}")
     chk = {}
     if on["x0"] is not None:
@@ -1006,7 +977,7 @@ def render_crossply(res, md):
     vs_h = {n: r["onset"]["x0"] / r["ritz_hyer"]["xc"] - 1 for n, r in res.items()
             if r["onset"]["x0"]}
     # setup 4 (carbon cross-ply, 10 cm, t = 0.4) on the same axis
-    k4 = abs(clt_natural(crossply_plies(CARBON, 0.4, EPS))[1][0])
+    k4 = abs(clt_free_state(crossply_plies(CARBON, 0.4, EPS))[1][0])
     x4 = 10.0 * math.sqrt(k4 / 0.4)
     amp = ""
     if iso and "curve" in iso:
@@ -1075,7 +1046,7 @@ def render_finite(rows, md):
     fig, ax = plt.subplots(figsize=(6.5, 4.2))
     ax.plot(ee, 1.5 + 0 * ee, "k:", lw=1, label="Timoshenko (small strain) 1.5")
     ax.plot(ee, 1.5 / (1 - ee / 2), "--", color="gray", lw=1, label="1.5 / (1 - eps/2)")
-    ax.plot(ee, bilayer_exact(ee), "k-", lw=1,
+    ax.plot(ee, bilayer_finite_strain(ee), "k-", lw=1,
             label="model exact: 1.5 (1 - eps/2) / (1 - eps + eps^2/2)")
     ax.plot(e, [r["ratio"] for r in main], "o", color="C3", label=f"simulation, t = {main[0]['t']:g} cm")
     ax.set_xlabel("shrinkage eps of the top ply")
@@ -1086,7 +1057,7 @@ def render_finite(rows, md):
     fig.tight_layout()
     f = _save(fig, "finite_strain.png")
     tab = [[f"{r['eps']:.2f}", f"{r['t']:g}", r.get("mesh", "default"), f"{r['ratio']:.4f}",
-            f"{bilayer_exact(r['eps']):.4f}", _p(r["ratio"] / bilayer_exact(r["eps"]) - 1, 2),
+            f"{bilayer_finite_strain(r['eps']):.4f}", _p(r["ratio"] / bilayer_finite_strain(r["eps"]) - 1, 2),
             f"{1.5 / (1 - r['eps'] / 2):.4f}", _p(r["ratio"] / (1.5 / (1 - r['eps'] / 2)) - 1, 2),
             _p(r["ratio"] / 1.5 - 1, 1), f"{r['sim']['k1'] * 10:.2f}"] for r in main + extra]
     r10 = next(r for r in main if abs(r["eps"] - 0.1) < 1e-9)
@@ -1167,9 +1138,9 @@ def render_strips(res, md):
         f"bifurcation; onset bracket {on['bracket'][0]:.3f} .. {on['bracket'][1]:.3f}), "
         f"{100 * (1 - x0 / res['wc']):.0f} % below the uniform-curvature value "
         f"{res['wc']:.2f}: as for the cross-ply squares, the free edges' boundary layers "
-        "(width ~ sqrt(t/k)) make the real strip behave as a narrower-than-uniform one in "
-        "the energy balance, and the finite length (L = 4 w) adds end effects; the checks "
-        "below change the length and the mesh.")
+        "(width ~ sqrt(t/k)), where the curvature is not uniform, change the energy "
+        "balance of the twisted and the coiled branch, and the finite length (L = 4 w) adds "
+        "end effects; the checks below change the length and the mesh.")
     md += [
         "## Narrow twist, wide coil: +-45 strips (Armon et al. 2011)",
         "",
@@ -1231,14 +1202,41 @@ def render_bench(bench, md):
                     f"{r['time_vs_preview']:.1f}", f"{r.get('time_min_s', r['time_s']):.2f}",
                     f"{r.get('time_min_vs_preview', r['time_vs_preview']):.1f}"] for r in pr]),
            ""]
+    tols = sorted({r["tolerance"] for r in bench["rows"]}, reverse=True)
+    sweep = []
+    for case in dict.fromkeys(r["case"] for r in bench["rows"]):
+        for f in sorted({r["fraction"] for r in bench["rows"] if r["case"] == case},
+                        reverse=True):
+            rs = {r["tolerance"]: r for r in bench["rows"]
+                  if r["case"] == case and r["fraction"] == f}
+            any_r = next(iter(rs.values()))
+            row = [case, f"1/{1 / f:.0f}", f"{any_r['mesh']:.4f}", any_r["vertices"]]
+            for tol in tols:
+                r = rs.get(tol)
+                row.append("-" if r is None else
+                           f"{r['iterations']} / {r['time_s']:.2f} / "
+                           + ("-" if r["error"] is None else f"{r['error']:.2e}") + " / "
+                           + f"{r['error_vs_finest']:.2e}")
+            sweep.append(row)
     md += ["### Sweep", "",
-           _table(["case", "h [cm]", "h/sqrt(A)", "tol", "vertices", "iterations", "time [s]",
-                   "error vs theory", "error vs finest"],
-                  [[r["case"], f"{r['mesh']:.4f}", f"1/{1 / r['fraction']:.0f}",
-                    f"{r['tolerance']:.0e}", r["vertices"], r["iterations"], f"{r['time_s']:.2f}",
-                    "-" if r["error"] is None else f"{r['error']:.2e}",
-                    f"{r['error_vs_finest']:.2e}"] for r in bench["rows"]]), ""]
+           "Each cell: Newton iterations / wall time [s] / error vs theory / error vs the "
+           "finest run ('-': no theory applies).", "",
+           _table(["case", "h/sqrt(A)", "h [cm]", "vertices"] + [f"tol {t:.0e}" for t in tols],
+                  sweep), ""]
+    md += ["Against the bare 1.5 eps / t the accurate preset misses its 0.5 % target only by "
+           "the finite-strain factor (1 - eps/2) / (1 - eps + eps^2/2) - 1 = 0.500 %, which no "
+           "mesh removes; against the model's exact (finite-strain) value every preset meets "
+           "its target by a factor of 50 or more on this ribbon. See the preset study below "
+           "for the other cases.", ""]
     md += ["### Observed order of convergence in h (tightest tolerance)", "",
+           "Least-squares slope of log(error) against log(h) over all swept sizes "
+           "(errors below 1e-6 are at the tolerance / round-off floor and excluded). The "
+           "small-deflection CLT plate shows no discretization error at all: its error "
+           "against CLT is the finite-strain floor (about 2 eps = 2e-6) on every mesh, since "
+           "uniform curvature is represented exactly by the elements (a patch test). "
+           "Setup 4's and setup 3's interior medians carry a mesh-to-mesh noise of a few "
+           "0.1 % on the coarse meshes (e.g. setup 3 at h/sqrt(A) = 1/32 is worse than at 1/24), "
+           "so their slopes are rough.", "",
            _table(["case", "against", "order", "errors, coarse to fine"],
                   [[o["case"], o["against"], "n/a" if o["order"] is None else f"{o['order']:.2f}",
                     " ".join(f"{e:.1e}" for e in o["errors"])] for o in bench["order"]]), ""]
@@ -1285,13 +1283,14 @@ def render_bench(bench, md):
                       [[f"1/{1 / t['fraction']:.0f}"] + [
                           "-" if t["errors"].get(n) is None else f"{100 * t['errors'][n]:.3g} %"
                           for n in names] for t in st["table"]]), "",
-               "Coarsest fraction meeting each target on all cases: " + ", ".join(
+               "Coarsest fraction at which it and every finer one meet each target on all "
+               "cases: " + ", ".join(
                    f"{k}: {'none' if v is None else '1/' + format(1 / v, '.0f')}"
                    for k, v in st["coarsest"].items()) + ".", ""]
     # curvature resolution: error against k h on the two ribbons with theory
     pts = []
     for case, eps in (("timoshenko_ribbon", 0.01), ("rolled_ribbon", 0.1)):
-        k = bilayer_exact(eps) * eps / 0.2
+        k = bilayer_finite_strain(eps) * eps / 0.2
         pts += [(k * r["mesh"], r["error"], case) for r in rows
                 if r["case"] == case and r["tolerance"] == 1e-8 and r["error"]
                 and r["error"] > 2e-5]
@@ -1308,6 +1307,40 @@ def render_bench(bench, md):
                + ", ".join(f"k h <= {v:.2f} for {n}" for n, v in need.items())
                + ". A mesh size proportional to sqrt(area) alone cannot guarantee this on "
                "strongly curved panels (the rolled ribbon).", ""]
+    rich = bench.get("richardson")
+    if rich:
+        ok = [r for r in rich if r["ratio"] is not None and r["case"] != "clt_small_plate"]
+        fine = [r for r in ok if r["fraction"] <= 1 / 24 + 1e-12]
+        md += ["### Self-estimated discretization error (`mesh.estimate_error`)", "",
+               "With `\"mesh\": {..., \"estimate_error\": true}` `simulate` also solves the scene "
+               "on a mesh twice as coarse and returns `result.error_estimate`: the Richardson "
+               "estimate (S_h - S_2h) / (2^p - 1) with p = 2 (the observed order above), the "
+               "extrapolated curvatures, and a `reliable` flag (false when the companion did "
+               "not converge, has under 40 vertices, or differs by more than 50 %). It costs "
+               "one solve with a quarter of the vertices (~15-25 % more time). Below, the "
+               "estimate computed from this sweep's own (h, 2 h) pairs (the same meshes the "
+               "companion solve uses) against the known error. The small CLT plate is left out "
+               "of the summary: its discretization error is at the solver-tolerance level "
+               "(1e-8) and its error against theory is a finite-strain offset that no mesh "
+               "changes, which a mesh-to-mesh estimate cannot and should not report.", "",
+               _table(["case", "h/sqrt(A)", "vertices", "estimate", "known error", "against",
+                       "estimate / known"],
+                      [[r["case"], f"1/{1 / r['fraction']:.0f}", r["vertices"],
+                        f"{100 * r['estimate']:.3g} %", f"{100 * r['known']:.3g} %",
+                        r["against"], "-" if r["ratio"] is None else f"{r['ratio']:.2f}"]
+                       for r in rich]), ""]
+        if fine:
+            q = sorted(r["ratio"] for r in fine)
+            rib = sorted(r["ratio"] for r in fine if "ribbon" in r["case"])
+            md += [f"At h <= sqrt(A)/24 (default preset and finer), estimate / known error "
+                   f"ranges over {q[0]:.2f} .. {q[-1]:.2f} on the four cases with a "
+                   f"discretization error ({len(q)} pairs; {rib[0]:.2f} .. {rib[-1]:.2f} on the "
+                   "two ribbons, where the error is smooth in h). It underestimates where the "
+                   "error is not yet monotone in h (setup 4, whose 'known' error at 1/96 is "
+                   "itself measured against a finest run only 1.4x finer) and overestimates "
+                   "up to 2.5x on setup 3's mesh-to-mesh noise. Tested in "
+                   "`tests/validation/test_error_estimate.py` on the two ribbons (within "
+                   "0.6-1.6x of the known error).", ""]
     return md
 
 
@@ -1456,14 +1489,21 @@ def render_solver_notes(data):
             runs += [("+-45 strip", s) for s in pair]
     if not runs:
         return []
+    runs = list({(n, s["x"], s["vertices"], s["iterations"]): (n, s) for n, s in runs}.values())
     bad = [(n, s) for n, s in runs if s["status"] != "converged"]
+    known = [(n, s) for n, s in runs if "load_steps" in s]
+    cont = [(n, s) for n, s in known if s["load_steps"]]
+    steps_note = (f"{len(cont)} needed load steps after plain Newton failed" if len(known) == len(runs)
+                  else f"load steps recorded for {len(known)} of them ({len(cont)} needed any; "
+                  "the others come from a cache written before they were recorded)")
     worst = sorted(runs, key=lambda ns: -ns[1]["iterations"])[:5]
     lines = ["## Solver observations", "",
              f"{len(runs)} runs near bifurcations (cross-ply and strip sweeps): "
-             f"{len(bad)} not converged. Most Newton iterations:", "",
-             _table(["case", "x", "vertices", "iterations", "time [s]", "status"],
-                    [[n, f"{s['x']:.3f}", s["vertices"], s["iterations"], f"{s['time_s']:.1f}",
-                      s["status"]] for n, s in worst]), "",
+             f"{len(bad)} not converged; {steps_note}. Most Newton iterations:", "",
+             _table(["case", "x", "vertices", "iterations", "load steps", "time [s]", "status"],
+                    [[n, f"{s['x']:.3f}", s["vertices"], s["iterations"],
+                      s.get("load_steps", "n/r"), f"{s['time_s']:.1f}", s["status"]]
+                     for n, s in worst]), "",
              "Near a pitchfork the Hessian is nearly singular and the energy landscape is "
              "flat, so Newton needs many iterations (critical slowing down). On the long "
              "+-45 strips just below the twist/coil transition plain Newton from the "

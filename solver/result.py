@@ -56,6 +56,29 @@ class Summary(_Model):
     dir1_angle: float = Field(description="degrees in [0, 180) from +x, in the flat panel")
 
 
+class ErrorEstimate(_Model):
+    """Discretization error of ``summary`` from a companion solve at twice the mesh size.
+
+    Richardson with the observed order p = 2 (docs/validation.md): the error of the
+    fine solve is about (S_h - S_2h) / (2^p - 1).
+    """
+
+    relative: float = Field(description="max(|dk1|, |dk2|) / max(|k1|, |k2|) of the summary")
+    k1: float = Field(description="Richardson-extrapolated summary k1")
+    k2: float = Field(description="Richardson-extrapolated summary k2")
+    coarse_k1: float
+    coarse_k2: float
+    size: float = Field(description="target edge length of the solve, scene units")
+    coarse_size: float
+    coarse_vertices: int
+    coarse_status: Status
+    order: float = 2.0
+    reliable: bool = Field(description="False when the companion did not converge, is too "
+                           "coarse, or differs so much that it is not in the asymptotic range")
+    time_s: float
+    message: str
+
+
 class HistoryItem(_Model):
     iteration: int
     energy: float
@@ -79,6 +102,8 @@ class Result(_Model):
     fields: Fields
     summary: Summary
     history: list[HistoryItem]
+    error_estimate: ErrorEstimate | None = Field(
+        None, description="present when scene.mesh.estimate_error is true")
     diagnostics: dict = Field(default_factory=dict,
                               description="solver details: term costs, load steps, backend")
 

@@ -64,7 +64,6 @@ from pydantic import (
     Discriminator,
     Field,
     Tag,
-    field_validator,
     model_validator,
 )
 from pydantic_core import PydanticCustomError
@@ -321,6 +320,10 @@ class MeshSpec(_Model):
     size: Positive | None = Field(None, description="target edge length, scene units")
     pattern: Literal["random", "regular"] = "random"
     seed: Annotated[int, Field(ge=0)] = 0
+    estimate_error: bool = Field(
+        False, description="also solve on a mesh twice as coarse and return a Richardson "
+        "estimate of the discretization error of the curvature (result.error_estimate); "
+        "costs about a quarter more time")
 
     @model_validator(mode="after")
     def _one_of(self):

@@ -114,7 +114,7 @@ class System:
         """Sum element Hessian blocks (one (m, 3k, 3k) array per term) into CSR data."""
         p = self.pattern
         data = np.zeros(p["nnz"])
-        for mp, H in zip(p["maps"], blocks):
+        for mp, H in zip(p["maps"], blocks, strict=True):
             if H is not None and mp.size:
                 data += np.bincount(mp, weights=H.ravel(), minlength=p["nnz"])
         return data

@@ -42,13 +42,13 @@ def Q_bar(E1, E2, G12, nu12, theta_deg):
     return np.array([[Qb11, Qb12, Qb16], [Qb12, Qb22, Qb26], [Qb16, Qb26, Qb66]])
 
 
-def clt_free_curvature(plies):
-    """Free curvature of a laminate with ply eigenstrains (small strain, CLT).
+def clt_abd(plies):
+    """CLT stiffness and eigenstrain resultants of a ply stack (Jones eq. 4.22-4.28).
 
     ``plies``: bottom first, dicts with E1, E2, G12, nu12, theta (deg), h, and the
     eigenstrain along/across the fiber ``e1``, ``e2`` (negative = shrink).
-    Returns the curvature (kx, ky, kxy engineering) with the sign convention of the
-    product: positive bends toward the top ply (i.e. minus CLT's kappa = -w_xx).
+    Returns (A, B, D, N, M): N = A eps + B kappa - N_eig in the standard convention, with
+    the eigenstrain force and moment resultants N, M (engineering shear).
     """
     H = sum(p["h"] for p in plies)
     z = -H / 2
@@ -74,9 +74,35 @@ def clt_free_curvature(plies):
         N += Q @ e * (z1 - z0)
         M += Q @ e * (z1**2 - z0**2) / 2
         z = z1
-    ABD = np.block([[A, B], [B, D]])
-    sol = np.linalg.solve(ABD, np.r_[N, M])
-    return -sol[3:]
+    return A, B, D, N, M
+
+
+def clt_free_state(plies):
+    """(mid-plane strain (3,), curvature (3,)) of the free laminate, small strain (CLT).
+
+    The curvature has the product's sign convention: positive bends toward the top ply
+    (minus CLT's kappa = -w_xx). See :func:`clt_abd` for ``plies``.
+    """
+    A, B, D, N, M = clt_abd(plies)
+    sol = np.linalg.solve(np.block([[A, B], [B, D]]), np.r_[N, M])
+    return sol[:3], -sol[3:]
+
+
+def clt_free_curvature(plies):
+    """Free curvature (kx, ky, kxy engineering) of a laminate with ply eigenstrains (CLT);
+    positive bends toward the top ply. See :func:`clt_abd` for ``plies``."""
+    return clt_free_state(plies)[1]
+
+
+def bilayer_finite_strain(eps):
+    """k t / eps of two equal isotropic layers, the top one shrinking by the stretch 1 - eps.
+
+    This model's exact answer (docs/model.md): CLT with the Green eigenstrain
+    e = ((1 - eps)^2 - 1) / 2 gives K = 1.5 |e| / t per reference length^2, and the
+    mid-surface is stretched by e / 2, so k t / eps = 1.5 (1 - eps/2) / (1 - eps + eps^2/2);
+    Timoshenko's 1.5 (1925) to first order in eps.
+    """
+    return 1.5 * (1 - eps / 2) / (1 - eps + eps * eps / 2)
 
 
 def principal_curvatures_2d(k):

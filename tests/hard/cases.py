@@ -5,8 +5,6 @@ Each case is a scene factory plus the expected outcome, checked by ``check``.
 
 from __future__ import annotations
 
-import numpy as np
-
 RESIN = {"E1": 3500.0, "E2": 3500.0, "G12": 3500.0 / 2.6, "nu12": 0.3, "density": 1200.0}
 
 

@@ -191,3 +191,39 @@ def test_crossply_cylinder_above_transition():
     big, small = sorted((abs(r.summary.k1), abs(r.summary.k2)), reverse=True)
     assert small / big < 0.2
     assert big > 0.55 * k
+
+
+# -- narrow twist, wide coil: +-45 strips (Armon et al. 2011) -----------------------------------
+
+
+def strip(x, t=0.2, aspect=4.0, div=8):
+    """Strip of width w = x sqrt(t / k), length 4 w, isotropic-stiffness plies at -45/+45,
+    both shrinking 1 % across the fibers: a natural saddle +-k along the diagonals."""
+    k = 1.5 * abs(green(EPS)) / t  # CLT: principal curvatures +-1.5 |e| / t for these plies
+    w = x * math.sqrt(t / k)
+    sh = {"transverse": EPS, "fiber": 0.0}
+    return {"units": "cm", "surface": {"kind": "ribbon", "length": aspect * w, "width": w},
+            "plies": [_ply(t / 2, RESIN, -45.0, sh), _ply(t / 2, RESIN, 45.0, sh)],
+            "mesh": {"size": w / div}}, k
+
+
+def test_narrow_strip_twists():
+    """w sqrt(k/t) = 2, well below the simulated transition at ~4.5 (uniform theory 5.14):
+    a helicoid, k1 = -k2 with directions at 45 deg to the strip (measured at h = w/12:
+    k1 = 0.817 k, asymmetry 0.000; assert |k2|/k1 within 5 % of 1)."""
+    sc, k = strip(2.0)
+    r = run(sc)
+    k1, k2 = r.summary.k1, r.summary.k2
+    assert abs(k2) / k1 == pytest.approx(1.0, abs=0.05)
+    assert 0.7 * k < k1 < 0.95 * k
+    assert angle_diff(r.summary.dir1_angle, 135.0) < 5.0
+
+
+def test_wide_strip_coils():
+    """w sqrt(k/t) = 8: one principal curvature survives (measured at h = w/12: 0.746 k and
+    -0.028 k, asymmetry 0.93; assert asymmetry > 0.8 and the big one > 0.6 k)."""
+    sc, k = strip(8.0)
+    r = run(sc)
+    big, small = sorted((abs(r.summary.k1), abs(r.summary.k2)), reverse=True)
+    assert (big - small) / (big + small) > 0.8
+    assert big > 0.6 * k

@@ -1317,7 +1317,7 @@ def render_bench(bench, md):
                "estimate (S_h - S_2h) / (2^p - 1) with p = 2 (the observed order above), the "
                "extrapolated curvatures, and a `reliable` flag (false when the companion did "
                "not converge, has under 40 vertices, or differs by more than 50 %). It costs "
-               "one solve with a quarter of the vertices (~15-25 % more time). Below, the "
+               "one more solve with a quarter of the vertices (measured on the ribbons: 1.20-1.27x the time of a plain solve at the default and accurate presets, 1.34-1.49x at preview). Below, the "
                "estimate computed from this sweep's own (h, 2 h) pairs (the same meshes the "
                "companion solve uses) against the known error. The small CLT plate is left out "
                "of the summary: its discretization error is at the solver-tolerance level "
@@ -1562,7 +1562,10 @@ def render(data, bench=None):
     md += ["## Tests", "",
            "`tests/validation/test_paper_setups.py` checks a few points of each figure within "
            "stated tolerances (setup 1 vs Timoshenko, setup 2 = setup 1, setup 4 vs CLT, the "
-           "10 % finite-strain point, and one plate either side of the cross-ply transition).",
+           "10 % finite-strain point, one plate either side of the cross-ply transition, and one "
+           "+-45 strip either side of the twist/coil transition); "
+           "`tests/validation/test_error_estimate.py` checks `mesh.estimate_error` against the "
+           "known error of the two ribbons.",
            ""]
     DOC.write_text("\n".join(md).rstrip() + "\n", encoding="utf-8")
     log(f"wrote {DOC.relative_to(ROOT)} and figures in {FIG.relative_to(ROOT)}")

@@ -19,7 +19,8 @@ One solution of the component (:func:`solve`):
 Inputs: Outline, Cutters, Labels, Thickness, Shrinkage, Angles (tree), Material, Preset,
 Server, Run; optional extra inputs, if you add them to the component: ApiKey, Field
 (k1 | k2 | mean | gaussian, the mesh colours), Min and Max (legend range), Scale (length of
-the Dir1 lines), Tolerance (curve sampling). Outputs: Mesh, K1, K2, Dir1, Status, Residual.
+the Dir1 lines), Tolerance (curve sampling), EstimateError (true: the result carries an
+estimate of its mesh error, shown in Status). Outputs: Mesh, K1, K2, Dir1, Status, Residual.
 
 Standard library only; runs on IronPython 2.7 and CPython 3.9+.
 """
@@ -34,7 +35,7 @@ __all__ = ["DEFAULT_PRESET", "DEFAULT_SERVER", "INPUTS", "OPTIONAL_INPUTS", "OUT
 
 INPUTS = ("Outline", "Cutters", "Labels", "Thickness", "Shrinkage", "Angles", "Material",
           "Preset", "Server", "Run")
-OPTIONAL_INPUTS = ("ApiKey", "Field", "Min", "Max", "Scale", "Tolerance")
+OPTIONAL_INPUTS = ("ApiKey", "Field", "Min", "Max", "Scale", "Tolerance", "EstimateError")
 OUTPUTS = ("Mesh", "K1", "K2", "Dir1", "Status", "Residual")
 
 _STRING_TYPES = (type(u""), type(""))
@@ -80,7 +81,7 @@ def _make_worker(component, rh, client_factory, poll_interval):
 def _scene(rh, inputs, units):
     tol = _float(inputs.get("Tolerance"))
     material = rh.to_list(inputs.get("Material")) or [DEFAULT_MATERIAL]
-    return build_scene(
+    scene = build_scene(
         outline=rh.outline_rings(inputs.get("Outline"), tol),
         cutters=rh.cutter_polylines(inputs.get("Cutters"), tol),
         labels=rh.points_xyz(inputs.get("Labels")),
@@ -91,6 +92,22 @@ def _scene(rh, inputs, units):
         preset=_text(inputs.get("Preset")) or DEFAULT_PRESET,
         units=units,
     )
+    if _flag(inputs.get("EstimateError")):
+        scene["mesh"]["estimate_error"] = True
+    return scene
+
+
+def _flag(value):
+    """A Boolean Toggle (or "true"/1) -> bool; nothing connected -> False."""
+    v = _first(value)
+    if isinstance(v, _STRING_TYPES):
+        if v.strip().lower() in ("", "false", "0", "no"):
+            return False
+        if v.strip().lower() in ("true", "1", "yes"):
+            return True
+        raise SceneInputError("EstimateError", "%r is not true or false; connect a Boolean "
+                              "Toggle" % (v,))
+    return bool(v)
 
 
 def solve(ghenv, inputs, rh=None, client_factory=None, poll_interval=0.3):

@@ -160,6 +160,13 @@ def scale_result(result, factor):
     for key in ("k1", "k2"):
         if key in summary:
             summary[key] = summary[key] * factor
+    est = r.get("error_estimate") or {}  # relative and order are unit-free
+    for key in ("k1", "k2", "coarse_k1", "coarse_k2"):
+        if key in est:
+            est[key] = est[key] * factor
+    for key in ("size", "coarse_size"):
+        if key in est:
+            est[key] = est[key] * inv
     return r
 
 
@@ -188,4 +195,9 @@ def status_lines(result, units=""):
         parts.append("%d vertices" % len(mesh["vertices"]))
     if parts:
         lines.append(", ".join(parts))
+    est = result.get("error_estimate")
+    if est:
+        lines.append("estimated discretization error %.3g %%%s" % (
+            100.0 * est.get("relative", float("nan")),
+            "" if est.get("reliable", True) else " (unreliable: see message)"))
     return lines

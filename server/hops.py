@@ -74,6 +74,8 @@ COMPONENT_URI = "/hops/morph"
 
 #: How long Hops waits for an answer: .NET HttpClient's default ``Timeout`` (100 s).
 HOPS_TIMEOUT_S = 100.0
+#: Time of a solve with ``mesh.estimate_error`` relative to one without (measured 1.2-1.5x)
+ERROR_ESTIMATE_COST = 1.4
 #: Fraction of the timeout a predicted solve may use (the rest: queueing, transfer, Hops).
 BUDGET_FRACTION = 0.8
 #: Vertex limit when the app has no settings (the default of MORPH_SYNC_MAX_VERTICES).
@@ -141,6 +143,9 @@ INPUTS = [
            default=DEFAULT_MATERIAL),
     _param("Preset", "P", "Mesh fineness: preview, default or accurate, or an edge length in "
            "document units.", "Text", "System.String", "item", default=DEFAULT_PRESET),
+    _param("Estimate error", "E", "Optional: true also solves on a mesh twice as coarse and "
+           "returns the estimated curvature error of this mesh in 'Error' (about 1.2-1.5x the "
+           "time).", "Boolean", "System.Boolean", "item", default=False),
 ]
 
 OUTPUTS = [
@@ -160,6 +165,9 @@ OUTPUTS = [
          "Text", "System.String", "item"),
         ("Residual", "Residual", "Remaining force imbalance, relative (about 1e-8 or less when "
          "converged).", "Number", "System.Double", "item"),
+        ("Error", "Error", "Estimated relative error of the curvature from the mesh (0.01 = "
+         "1 %), when 'Estimate error' is true; empty otherwise.", "Number", "System.Double",
+         "item"),
     ]
 ]
 
@@ -672,12 +680,26 @@ def build_hops_scene(payload: dict) -> tuple[dict, str, float, list[str]]:
     preset = _item(inputs, "Preset", warnings, DEFAULT_PRESET)
     if isinstance(preset, str) and not preset.strip():
         preset = DEFAULT_PRESET
+    estimate = _flag(_item(inputs, "Estimate error", warnings, False), "Estimate error")
     scene = build_scene(
         outline=[[list(p) for p in r] for r in rings], angles=dict(angles),
         thickness=thickness, shrinkage=shrinkage, material=material,
         cutters=[[list(p) for p in c] for c in cutters] or None,
         labels=[list(p) for p in labels] or None, preset=preset, units=raw_units)
+    if estimate:
+        scene["mesh"]["estimate_error"] = True
     return scene, unit_label, factor, warnings
+
+
+def _flag(value, name) -> bool:
+    """A Grasshopper boolean (or 0/1, "true"/"false") -> bool."""
+    if isinstance(value, bool):
+        return value
+    if isinstance(value, (int, float)) and value in (0, 1):
+        return bool(value)
+    if isinstance(value, str) and value.strip().lower() in ("true", "false", "1", "0", ""):
+        return value.strip().lower() in ("true", "1")
+    raise HopsInputError(f"{name}: {value!r} is not true or false; connect a Boolean Toggle.")
 
 
 # -- limits -----------------------------------------------------------------------------------
@@ -700,14 +722,15 @@ def _limits(request: Request) -> tuple[int, float]:
     return limit, BUDGET_FRACTION * timeout
 
 
-def _size_check(est, limit, budget) -> tuple[list[str], list[str]]:
-    """(errors, warnings) about the size of the solve."""
+def _size_check(est, limit, budget, cost=1.0) -> tuple[list[str], list[str]]:
+    """(errors, warnings) about the size of the solve; ``cost`` multiplies the predicted
+    time (1.3 with 'Estimate error': the companion solve on a mesh twice as coarse)."""
     jobs = ("submit the scene to the job API instead (POST /v1/jobs, see docs/service.md), "
             "which has no such time limit")
     if est is None:
         return [f"Preset: the mesh would have an uncountable number of vertices; choose a "
                 f"coarser Preset or {jobs}."], []
-    t = predicted_seconds(est)
+    t = cost * predicted_seconds(est)
     if est > limit or t > budget:
         why = (f"more than the limit of {limit:,} for a Hops solve" if est > limit else
                f"which would take about {t:.0f} s, more than the {budget:.0f} s a Hops "
@@ -715,7 +738,7 @@ def _size_check(est, limit, budget) -> tuple[list[str], list[str]]:
         return [f"Preset: the mesh would have about {est:,} vertices, {why} (Hops gives up "
                 f"after {HOPS_TIMEOUT_S:.0f} s); choose a coarser Preset ('preview', or a "
                 f"larger edge length) or {jobs}."], []
-    t_hi = predicted_seconds(2 * est)  # the estimate is good to a factor of 2
+    t_hi = cost * predicted_seconds(2 * est)  # the estimate is good to a factor of 2
     if est > 0.5 * limit or t_hi > budget:
         return [], [f"Preset: the mesh will have about {est:,} vertices (limit {limit:,}); the "
                     f"solve may take up to about {t_hi:.0f} s, close to what Hops waits "
@@ -837,12 +860,17 @@ def status_text(result: dict, unit: str) -> str:
                  f"{result.get('iterations', 0)} iterations"
                  + (f", {t:.2f} s" if t is not None else "")
                  + f", {len(result['mesh']['vertices'])} vertices")
+    est = result.get("error_estimate")
+    if est:
+        parts.append(f"estimated mesh error {100 * est['relative']:.3g} %"
+                     + ("" if est.get("reliable", True) else f" ({est.get('message', '')})"))
     return _ascii(" | ".join(parts))
 
 
 def outputs_from_result(result: dict, unit: str) -> list[dict]:
-    """The six output trees for a (document-unit) result."""
+    """The output trees (OUTPUTS, in order) for a (document-unit) result."""
     f = result["fields"]
+    est = result.get("error_estimate")
     mesh = rhino_mesh(result)
     return [
         _tree("Mesh", "Rhino.Geometry.Mesh", [json.dumps(mesh.Encode())]),
@@ -853,6 +881,7 @@ def outputs_from_result(result: dict, unit: str) -> list[dict]:
                for d in f["dir1"]]),
         _tree("Status", "System.String", [json.dumps(status_text(result, unit))]),
         _tree("Residual", "System.Double", [_number(result.get("residual", float("nan")))]),
+        _tree("Error", "System.Double", [_number(est["relative"])] if est else []),
     ]
 
 
@@ -952,7 +981,8 @@ async def solve_payload(request: Request, body: bytes, check_pointer: bool = Tru
     except SceneError as exc:
         return _error_answer(_detail_messages(exc.to_detail()))
     limit, budget = _limits(request)
-    errors, w = _size_check(est, limit, budget)
+    errors, w = _size_check(est, limit, budget,
+                            cost=ERROR_ESTIMATE_COST if parsed.mesh.estimate_error else 1.0)
     warnings += w
     if errors:
         return _error_answer(errors, warnings)

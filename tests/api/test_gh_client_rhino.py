@@ -476,3 +476,27 @@ def test_component_in_inches_scales_both_ways(fake, component):
     assert out["Mesh"].Vertices[1] == (pytest.approx(1 / 2.54), 0.0, 0.0)
     assert "1/in" in out["Status"] and "colours: mean from -1 (blue) to 1 (red)" in out["Status"]
     assert out["Dir1"][0].To.X == pytest.approx(0.1)
+
+
+def test_component_estimate_error(fake, component):
+    """Optional EstimateError input: sent as mesh.estimate_error; the estimate (in the
+    result) is shown in Status; a non-boolean text is an input error."""
+    from gh_client.component import solve
+
+    result = dict(RESULT, error_estimate={
+        "relative": 0.0123, "k1": 0.101, "k2": 0.0, "coarse_k1": 0.097, "coarse_k2": 0.0,
+        "size": 0.5, "coarse_size": 1.0, "coarse_vertices": 50, "coarse_status": "converged",
+        "order": 2.0, "reliable": True, "time_s": 0.05, "message": "Richardson"})
+    client = FakeClient()
+    client.result = lambda job_id: result
+    client.gate.set()
+    solve(component, inputs(EstimateError=True), rh=fake.rh,
+          client_factory=lambda s, k: client, poll_interval=0.01)
+    _wait_done(component, fake)
+    assert client.submitted[0]["mesh"] == {"preset": "preview", "estimate_error": True}
+    out = solve(component, inputs(EstimateError=True), rh=fake.rh,
+                client_factory=lambda s, k: client)
+    assert "estimated discretization error 1.23 %" in out["Status"]
+    out = solve(component, inputs(EstimateError="perhaps"), rh=fake.rh,
+                client_factory=lambda s, k: client)
+    assert out["Status"].startswith("EstimateError:")

@@ -19,8 +19,8 @@ import solver
 from server import hops
 
 INPUTS = ["Outline", "Cutters", "Labels", "Thickness", "Shrinkage", "Angles", "Material",
-          "Preset"]
-OUTPUTS = ["Mesh", "K1", "K2", "Dir1", "Status", "Residual"]
+          "Preset", "Estimate error"]
+OUTPUTS = ["Mesh", "K1", "K2", "Dir1", "Status", "Residual", "Error"]
 
 
 # -- encoding as Hops does ---------------------------------------------------------------------
@@ -57,7 +57,7 @@ def rect(w, h):
 
 def request(outline, *, thickness=(0.1,), shrinkage=(0.0, 0.01), angles=None, cutters=(),
             labels=(), material=None, preset="preview", units="Centimeters", tol=0.001,
-            pointer="hops/morph"):
+            pointer="hops/morph", estimate=None):
     """A solve request as Hops builds it (Outline in "{0}", the other lists in "0")."""
     angles = angles if angles is not None else {"{0}": [0], "{1}": [90]}
     values = [
@@ -73,6 +73,9 @@ def request(outline, *, thickness=(0.1,), shrinkage=(0.0, 0.01), angles=None, cu
         values.append({"ParamName": "Material", "InnerTree": {"0": [txt(material)]}})
     if preset is not None:
         values.append({"ParamName": "Preset", "InnerTree": {"0": [txt(preset)]}})
+    if estimate is not None:
+        values.append({"ParamName": "Estimate error", "InnerTree": {"0": [
+            {"type": "System.Boolean", "data": json.dumps(estimate)}]}})
     body = {"pointer": pointer, "values": values, "absolutetolerance": tol,
             "angletolerance": 1.0, "modelunits": units, "dataversion": 8, "cachesolve": False}
     return body
@@ -183,6 +186,31 @@ def test_matches_headless(client):
     (status,) = output(ans, "Status")
     assert status.startswith("converged") and "1/cm" in status
     assert max(output(ans, "K1")) > 0  # the top ply shrinks: bends toward it
+    assert output(ans, "Error") == []  # not asked for
+
+
+def test_error_estimate(client):
+    """'Estimate error' true: 'Error' is the headless result.error_estimate.relative, in
+    inches too (a relative error is unit-free); the Status says it. Thin plies, so that the
+    error (~0.5 %) is well above the mesh-to-mesh noise of the unit conversion."""
+    ans = ok(client, request(rect(4, 2), thickness=(0.02,), estimate=True))
+    res = solver.simulate({"units": "cm", "surface": freeform(4, 2), "plies": two_plies(0.02),
+                           "mesh": {"preset": "preview", "estimate_error": True}})
+    (err,) = output(ans, "Error")
+    assert err == pytest.approx(res.error_estimate.relative, rel=1e-9)
+    assert 1e-3 < err < 0.05
+    (status,) = output(ans, "Status")
+    assert "estimated mesh error" in status
+    inch = ok(client, request(rect(4 / 2.54, 2 / 2.54), thickness=(0.02 / 2.54,),
+                              units="Inches", estimate=True))
+    # the inch outline comes back as 1.9999999999999998 cm: the mesh differs by a vertex
+    # (205/58 instead of 204/56), and the estimate with it (0.22 % instead of 0.28 %,
+    # measured); a unit bug would be off by 2.54 or more
+    assert output(inch, "Error")[0] == pytest.approx(err, rel=0.5)
+    ans = ok(client, request(rect(4, 2), estimate=False))
+    assert output(ans, "Error") == []
+    bad = solve(client, request(rect(4, 2), estimate="maybe"))
+    assert bad["errors"] and "Estimate error" in bad["errors"][0]
 
 
 def test_solve_routes_and_pointers(client):

@@ -52,6 +52,7 @@ lint: $(STAMP)
 bench: $(STAMP)
 	$(VPY) bench/solver_scaling.py --quick
 	$(VPY) bench/simulate.py --quick
+	$(VPY) bench/initial_guess.py
 
 clean:
 	rm -rf $(VENV) .pytest_cache

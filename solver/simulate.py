@@ -153,14 +153,17 @@ def _guess_surface(rest: np.ndarray, s_star: np.ndarray, area: np.ndarray,
     k_small = k_small / (1.0 + 2.0 * float(v_dir @ E @ v_dir))
 
     H, d = 0.5 * (k_big + k_small), 0.5 * (k_big - k_small)  # mean, twist in (s, r) axes
-    if k_big * k_small < 0.0 and abs(k_small) >= 0.5 * abs(k_big):
-        # a saddle: in the bisector axes s, r it is mostly a twist d s r; roll it into a
-        # helicoid about the longer bisector (the shape of a twisted strip) instead of a
-        # cylinder along a principal direction, which a long twisted strip is far from
+    u, v = stretched(rest)
+    ext_s, ext_r = np.ptp((u + v) / np.sqrt(2.0)), np.ptp((u - v) / np.sqrt(2.0))
+    if (k_big * k_small < 0.0 and abs(k_small) >= 0.5 * abs(k_big)
+            and max(ext_s, ext_r) > max(np.ptp(u), np.ptp(v))):
+        # a saddle on a panel longest along a bisector of its principal axes: in the
+        # bisector axes s, r it is mostly a twist d s r; roll it into a helicoid about the
+        # longer bisector (the shape of a twisted strip) instead of a cylinder along a
+        # principal direction, which a long twisted strip is far from. (A panel longest
+        # along a principal axis, like the paper's setup 3, keeps the cylinder.)
         s_dir, r_dir = (u_dir + v_dir) / np.sqrt(2.0), (u_dir - v_dir) / np.sqrt(2.0)
-        u, v = stretched(rest)
-        s_long = np.ptp((u + v) / np.sqrt(2.0)) >= np.ptp((u - v) / np.sqrt(2.0))
-        if not s_long:  # twist about r instead: the same saddle with (s, r) -> (r, -s)
+        if ext_s < ext_r:  # twist about r instead: the same saddle with (s, r) -> (r, -s)
             s_dir, r_dir, d = r_dir, -s_dir, -d
 
         def helicoid(P):

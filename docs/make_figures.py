@@ -469,9 +469,18 @@ def strips(curve_xs, aspect=4.0, div=12, checks=((6.0, 12), (4.0, 16))):
         for asp, d in checks:  # one point either side of the onset, other length / mesh
             log(f"  check L/w={asp}, h=w/{d}")
             chk[f"{asp}:{d}"] = [run(round(on["x0"] + dx, 3), asp, d) for dx in (-0.25, 0.3)]
+    starts = []
+    for x, asp in ((4.1, 6.0), (8.0, 4.0)):  # the default start against the flat panel
+        sc, w, k = strip_scene(x, asp)
+        for guess in ("linear", "flat"):
+            r = sim(sc, {"size": w / div}, guess=guess)
+            r.update(x=x, aspect=asp, start=guess, k1_k=r["k1"] / k, k2_k=r["k2"] / k)
+            log(f"  start {guess}: x={x} L/w={asp}: {r['status']} {r['iterations']} it, "
+                f"{r['load_steps']} load steps, {r['time_s']:.1f}s")
+            starts.append(r)
     theory = [strip_uniform(x, 0.3) for x in np.linspace(1.0, 12.0, 111)]
     return dict(curve=curve, onset=on, checks=chk, aspect=aspect, div=div,
-                theory=theory, wc=strip_wc(0.3))
+                theory=theory, wc=strip_wc(0.3), starts=starts)
 
 
 # -- driver ------------------------------------------------------------------------------------
@@ -1505,15 +1514,24 @@ def render_solver_notes(data):
                       s.get("load_steps", "n/r"), f"{s['time_s']:.1f}", s["status"]]
                      for n, s in worst]), "",
              "Near a pitchfork the Hessian is nearly singular and the energy landscape is "
-             "flat, so Newton needs many iterations (critical slowing down). On the long "
-             "+-45 strips just below the twist/coil transition plain Newton from the "
-             "linear-theory guess can exhaust its 200 iterations and the solver falls back to "
-             "load steps (continuation), which then converges: e.g. L = 6 w, w sqrt(k/t) = "
-             "4.1 took 522 iterations in a separate measurement, 167 from the flat start. The "
-             "flat start is no general remedy: on a wide strip (w sqrt(k/t) = 8) it fails "
-             "(max_iterations, continuation reaching 0.33 of the load) where the linear "
-             "guess converges in 33 iterations. This script therefore uses the default "
-             "(linear) start everywhere.", ""]
+             "flat, so Newton needs many iterations (critical slowing down); where plain "
+             "Newton fails within 60 iterations the solver ramps the eigenstrain in load "
+             "steps (continuation), which then converges.", ""]
+    starts = (st or {}).get("starts")
+    if starts:
+        lines += ["Start: the default (linear-theory shape, relaxed for the panel's size, "
+                  "docs/model.md) against the flat panel, on a long strip just below the "
+                  "twist/coil transition and on a wide (coiling) strip:", "",
+                  _table(["strip", "start", "status", "iterations", "load steps", "time [s]",
+                          "k1/k", "k2/k"],
+                         [[f"w sqrt(k/t) = {r['x']:g}, L = {r['aspect']:g} w", r["start"],
+                           r["status"], r["iterations"], r["load_steps"],
+                           f"{r['time_s']:.1f}", f"{r['k1_k']:+.3f}", f"{r['k2_k']:+.3f}"]
+                          for r in starts]), "",
+                  "The flat start is no remedy: from the flat panel Newton has to find the "
+                  "bending direction itself, and on the wide strip it wanders between the "
+                  "coiled branches (two mirror-image helices) until the iterations run out. "
+                  "This script uses the default start everywhere.", ""]
     return lines
 
 

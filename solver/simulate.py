@@ -79,7 +79,9 @@ def linear_guess(rest: np.ndarray, s_star: np.ndarray, area: np.ndarray,
     Rolls the panel isometrically onto a cylinder about the principal direction of the
     larger |curvature| (ties: the first principal direction, deterministically), and
     stretches the rest coordinates by the mean natural in-plane strain. The other
-    principal curvature is added as a parabolic term. A doubly curved natural shape is
+    principal curvature is added as a parabolic term; a saddle on a panel longest along
+    a bisector of its principal axes is a helicoid about that bisector instead (a
+    twisted strip). A doubly curved natural shape is
     incompatible (a saddle or a dome cannot be reached without stretching): with
     ``thickness`` given, both curvatures come from :func:`relaxed_curvatures`, a
     uniform-curvature model of that trade-off, which shrinks a saddle on large panels and

@@ -2,7 +2,7 @@
 
 Measured with bench/initial_guess.py over 24 scenes: 466 Newton iterations from the old
 start (saddle amplitude kept up to w^2 k/t = 20, width along the principal axes,
-directors mapped flat), 225 from this one; same equilibria.
+directors mapped flat), 224 from this one; same equilibria.
 """
 
 import importlib

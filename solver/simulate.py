@@ -212,7 +212,10 @@ def relaxed_curvatures(k1: float, k2: float, *, width: float, thickness: float):
     if k1 == 0.0:
         return k1, k2
     rho = k2 / k1
-    g = RELAX_BETA * (width**2 * k1 / thickness) ** 2  # beta W^4, in units of k1
+    x = width * width * abs(k1) / thickness  # W^2 (float products overflow to inf, not raise)
+    if not np.isfinite(x) or x > 1e7:  # far past the transition: the cylinder
+        return k1, 0.0
+    g = RELAX_BETA * x * x  # beta W^4
 
     def f(z):
         return (z[0] - 1) ** 2 + (z[1] - rho) ** 2 + g * (z[0] * z[1]) ** 2
@@ -233,11 +236,13 @@ def relaxed_curvatures(k1: float, k2: float, *, width: float, thickness: float):
         lo = float(np.linalg.eigvalsh(H)[0])
         dz = -np.linalg.solve(H + max(0.0, 1e-6 * (1 + g) - lo) * np.eye(2), gr)
         step, f0 = 1.0, f(z)
-        while f(z + step * dz) > f0 and step > 1e-8:
+        while f(z + step * dz) > f0 + 1e-14 * (1.0 + f0) and step > 1e-8:  # round-off slack
             step *= 0.5
         z = z + step * dz
         if float(np.abs(step * dz).max()) < 1e-12:
             break
+    if not np.all(np.isfinite(z)):  # cannot happen for finite input; never start from NaN
+        return k1, k2
     return float(z[0] * k1), float(z[1] * k1)
 
 

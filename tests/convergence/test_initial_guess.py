@@ -101,3 +101,9 @@ def test_narrow_twisted_strip_starts_as_a_helicoid():
     assert r.status == "converged", r.message
     assert r.iterations <= 15, r.iterations
     assert r.summary.k1 == pytest.approx(-r.summary.k2, rel=0.02)
+
+
+@pytest.mark.parametrize("W", [1e4, 1e200])
+def test_extreme_sizes_give_a_finite_cylinder(W):
+    a, b = sim.relaxed_curvatures(1.0, -1.0, width=W, thickness=1.0)
+    assert np.isfinite([a, b]).all() and a == pytest.approx(1.0, abs=1e-6) and abs(b) < 1e-6

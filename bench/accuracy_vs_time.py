@@ -87,6 +87,10 @@ import numpy as np  # noqa: E402
 import solver  # noqa: E402
 from solver.linalg import HAVE_CHOLMOD  # noqa: E402
 from solver.meshing import target_size  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from common import json_safe  # noqa: E402
+
 from tests.reference import clt_free_curvature, principal_curvatures_2d  # noqa: E402
 
 RESIN = {"E1": 3500.0, "E2": 3500.0, "G12": 3500.0 / 2.6, "nu12": 0.3, "density": 1200.0}
@@ -473,16 +477,6 @@ def pareto_plot(rows, path):
     plt.close(fig)
 
 
-def _finite(o):
-    if isinstance(o, float):
-        return o if math.isfinite(o) else None
-    if isinstance(o, dict):
-        return {k: _finite(v) for k, v in o.items()}
-    if isinstance(o, (list, tuple)):
-        return [_finite(v) for v in o]
-    return o
-
-
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--quick", action="store_true",
@@ -526,7 +520,7 @@ def main(argv=None) -> int:
         out = dict(info=info, rows=rows, references=refs, presets=presets, order=order,
                    tolerance=tol_rows, preset_study=study, richardson=richardson)
         with open(args.json, "w", encoding="utf-8") as f:
-            json.dump(_finite(out), f, indent=1, allow_nan=False, default=str)
+            json.dump(json_safe(out), f, indent=1, allow_nan=False, default=str)
         print(f"rows written to {args.json}")
     return 0
 

@@ -61,6 +61,9 @@ from solver.linalg import HAVE_CHOLMOD  # noqa: E402
 from solver.meshing import build_mesh  # noqa: E402
 from solver.scene import parse_scene  # noqa: E402
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from common import json_safe  # noqa: E402
+
 EXAMPLES = ROOT / "examples"
 CASES = [
     ("setup1", "setup1_bilayer_ribbon.json"),
@@ -301,17 +304,6 @@ def bench_linear_solver(presets) -> list[dict]:
     return rows
 
 
-def _finite(o):
-    """JSON-safe copy: NaN and infinities become null, tuples lists."""
-    if isinstance(o, float):
-        return o if math.isfinite(o) else None
-    if isinstance(o, dict):
-        return {k: _finite(v) for k, v in o.items()}
-    if isinstance(o, (list, tuple)):
-        return [_finite(v) for v in o]
-    return o
-
-
 # -- main --------------------------------------------------------------------------------------
 
 
@@ -348,7 +340,7 @@ def main(argv=None) -> int:
     print(f"\nbenchmark wall time {out['info']['bench_wall_s']:.1f} s")
     if args.json:
         with open(args.json, "w", encoding="utf-8") as f:
-            json.dump(_finite(out), f, indent=1, allow_nan=False, default=str)
+            json.dump(json_safe(out), f, indent=1, allow_nan=False, default=str)
         print(f"rows written to {args.json}")
     return 0
 

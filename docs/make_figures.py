@@ -531,6 +531,16 @@ def _plt():
     return plt
 
 
+def _decorate(ax, xlabel, ylabel, title=None, *, legend=7, grid="major"):
+    """Axis labels, an optional title, the legend and a light grid: every panel's finish."""
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    if title is not None:
+        ax.set_title(title, fontsize=10)
+    ax.legend(fontsize=legend)
+    ax.grid(alpha=0.3, which=grid)
+
+
 def _save(fig, name):
     FIG.mkdir(parents=True, exist_ok=True)
     fig.savefig(FIG / name, dpi=110)
@@ -570,11 +580,8 @@ def render_fig5a(rows, md):
             label="setup 2 (pixels), carbon_epoxy")
     ax.plot(t, [r["pixel_borders"]["k1"] for r in rows], "+", color="C1", ms=10,
             label="setup 2, pixel borders as mesh edges")
-    ax.set_xlabel("thickness t [cm]")
-    ax.set_ylabel("principal curvature k1 [1/cm]")
-    ax.set_title("Fig. 5a: curvature vs thickness (eps = 0.01)", fontsize=10)
-    ax.legend(fontsize=7)
-    ax.grid(alpha=0.3)
+    _decorate(ax, "thickness t [cm]",
+              "principal curvature k1 [1/cm]", "Fig. 5a: curvature vs thickness (eps = 0.01)")
     bx.axhline(0, color="k", lw=0.5)
     bx.plot(t, [100 * (r["iso"]["k1"] / r["iso_bare"] - 1) for r in rows], "o-", color="C2",
             mfc="none", label="isotropic vs 1.5 eps/t")
@@ -586,11 +593,7 @@ def render_fig5a(rows, md):
             color="blue", label="setup 2 vs setup 1")
     bx.plot(t, [100 * (r["pixel_borders"]["k1"] / r["carbon"]["k1"] - 1) for r in rows], "+-",
             color="C1", label="setup 2 (borders) vs setup 1")
-    bx.set_xlabel("thickness t [cm]")
-    bx.set_ylabel("difference [%]")
-    bx.set_title("relative differences (default preset)", fontsize=10)
-    bx.legend(fontsize=7)
-    bx.grid(alpha=0.3)
+    _decorate(bx, "thickness t [cm]", "difference [%]", "relative differences (default preset)")
     fig.tight_layout()
     f = _save(fig, "fig5a_curvature_vs_thickness.png")
     tab = []
@@ -730,17 +733,11 @@ def render_fig5b(rows, md):
                     color="C3", mfc="none" if j else None, label=f"k1 / k_CLT, w = {w:g} cm")
         bx.semilogx(p, [r["sim"]["k2"] / r["clt_k2"] for r in rs], "s-" if j == 0 else "s:",
                     color="C0", mfc="none" if j else None, label=f"k2 / k2_CLT, w = {w:g} cm")
-    ax.set_xlabel("thickness t [cm]")
-    ax.set_ylabel("curvature [1/cm]")
-    ax.set_title("Fig. 5b: setup 3, frustrated 10 x 4 cm ribbon", fontsize=10)
-    ax.legend(fontsize=8)
-    ax.grid(alpha=0.3)
+    _decorate(ax, "thickness t [cm]",
+              "curvature [1/cm]", "Fig. 5b: setup 3, frustrated 10 x 4 cm ribbon", legend=8)
     bx.axhline(1, color="k", lw=0.5)
-    bx.set_xlabel("w^2 k / t   (k = CLT natural curvature, w = ribbon width)")
-    bx.set_ylabel("simulated / linear theory")
-    bx.set_title("the gap is set by w^2 k / t (two widths collapse)", fontsize=10)
-    bx.legend(fontsize=7)
-    bx.grid(alpha=0.3, which="both")
+    _decorate(bx, "w^2 k / t   (k = CLT natural curvature, w = ribbon width)",
+              "simulated / linear theory", "the gap is set by w^2 k / t (two widths collapse)", grid="both")
     fig.tight_layout()
     f = _save(fig, "fig5b_frustrated_ribbons.png")
     tab = []
@@ -848,16 +845,10 @@ def render_fig7(rows, md):
             lw=1, label="CLT dir1")
     bx.plot(ath, 135 + ath / 2, ":", color="gray", lw=1,
             label="theta/2 + 135: 45 deg from the fibers' bisector")
-    ax.set_xlabel("top fiber angle theta [deg] (bottom 0 deg)")
-    ax.set_ylabel("principal curvatures k1 > 0 > k2 [1/cm]")
-    ax.set_title("Fig. 7: setup 4, carbon_epoxy, t = 0.4 cm, both plies 1 %", fontsize=10)
-    ax.legend(fontsize=7)
-    ax.grid(alpha=0.3)
-    bx.set_xlabel("top fiber angle theta [deg]")
-    bx.set_ylabel("dir1 in the flat panel [deg]")
-    bx.set_title("principal direction of k1", fontsize=10)
-    bx.legend(fontsize=7)
-    bx.grid(alpha=0.3)
+    _decorate(ax, "top fiber angle theta [deg] (bottom 0 deg)",
+              "principal curvatures k1 > 0 > k2 [1/cm]", "Fig. 7: setup 4, carbon_epoxy, t = 0.4 cm, both plies 1 %")
+    _decorate(bx, "top fiber angle theta [deg]",
+              "dir1 in the flat panel [deg]", "principal direction of k1")
     fig.tight_layout()
     f = _save(fig, "fig7_setup4_angle.png")
     tab = []
@@ -949,16 +940,9 @@ def render_crossply(res, md):
                 label="simulation |k_big|/k")
         bx.plot(x, [min(abs(c["k1"]), abs(c["k2"])) / c["k"] for c in cur], "s-", color="C3",
                 mfc="none", label="simulation |k_small|/k")
-        ax.set_xlabel("L sqrt(k / t)   (L side, k linear-theory curvature, t thickness)")
-        ax.set_ylabel("|k_small| / |k_big|  (1 = saddle, 0 = cylinder)")
-        ax.set_title("[0/90] square, isotropic plies nu = 0.3: saddle -> cylinder", fontsize=10)
-        ax.legend(fontsize=7)
-        ax.grid(alpha=0.3)
-        bx.set_xlabel("L sqrt(k / t)")
-        bx.set_ylabel("principal curvature / k")
-        bx.set_title("magnitudes", fontsize=10)
-        bx.legend(fontsize=6)
-        bx.grid(alpha=0.3)
+        _decorate(ax, "L sqrt(k / t)   (L side, k linear-theory curvature, t thickness)",
+                  "|k_small| / |k_big|  (1 = saddle, 0 = cylinder)", "[0/90] square, isotropic plies nu = 0.3: saddle -> cylinder")
+        _decorate(bx, "L sqrt(k / t)", "principal curvature / k", "magnitudes", legend=6)
         fig.tight_layout()
         f = _save(fig, "crossply_transition.png")
     tab = []
@@ -1058,11 +1042,8 @@ def render_finite(rows, md):
     ax.plot(ee, bilayer_finite_strain(ee), "k-", lw=1,
             label="model exact: 1.5 (1 - eps/2) / (1 - eps + eps^2/2)")
     ax.plot(e, [r["ratio"] for r in main], "o", color="C3", label=f"simulation, t = {main[0]['t']:g} cm")
-    ax.set_xlabel("shrinkage eps of the top ply")
-    ax.set_ylabel("k t / eps")
-    ax.set_title("Finite strain: setup 1, isotropic stiffness", fontsize=10)
-    ax.legend(fontsize=7)
-    ax.grid(alpha=0.3)
+    _decorate(ax, "shrinkage eps of the top ply",
+              "k t / eps", "Finite strain: setup 1, isotropic stiffness")
     fig.tight_layout()
     f = _save(fig, "finite_strain.png")
     tab = [[f"{r['eps']:.2f}", f"{r['t']:g}", r.get("mesh", "default"), f"{r['ratio']:.4f}",
@@ -1116,15 +1097,9 @@ def render_strips(res, md):
     ax.axvline(res["wc"], color="k", lw=0.8, ls=":")
     if res["onset"]["x0"]:
         ax.axvline(res["onset"]["x0"], color="C3", lw=0.8, ls=":")
-    ax.set_xlabel("w sqrt(k / t)")
-    ax.set_ylabel("|k_small| / |k_big|  (1 = twisted saddle, 0 = coil)")
-    ax.set_title("+-45 strips (isotropic plies, nu = 0.3): narrow twist, wide coil", fontsize=10)
-    ax.legend(fontsize=7)
-    ax.grid(alpha=0.3)
-    bx.set_xlabel("w sqrt(k / t)")
-    bx.set_ylabel("principal curvature / k")
-    bx.legend(fontsize=7)
-    bx.grid(alpha=0.3)
+    _decorate(ax, "w sqrt(k / t)",
+              "|k_small| / |k_big|  (1 = twisted saddle, 0 = coil)", "+-45 strips (isotropic plies, nu = 0.3): narrow twist, wide coil")
+    _decorate(bx, "w sqrt(k / t)", "principal curvature / k")
     fig.tight_layout()
     f = _save(fig, "strips_twist_coil.png")
     tab = [[f"{c['x']:.3f}", f"{c['w']:.2f}", f"{c['k1'] / c['k']:+.3f}",

@@ -28,7 +28,7 @@ Standard library only; runs on IronPython 2.7 and CPython 3.9+.
 from __future__ import absolute_import, division, print_function
 
 from .results import scale_result, status_lines
-from .scene import SceneInputError, build_scene, normalize_units
+from .scene import SceneInputError, build_scene, normalize_units, parse_flag
 from .worker import JobWorker, get_worker
 
 __all__ = ["DEFAULT_PRESET", "DEFAULT_SERVER", "INPUTS", "OPTIONAL_INPUTS", "OUTPUTS", "solve"]
@@ -92,22 +92,10 @@ def _scene(rh, inputs, units):
         preset=_text(inputs.get("Preset")) or DEFAULT_PRESET,
         units=units,
     )
-    if _flag(inputs.get("EstimateError")):
+    if parse_flag(_first(inputs.get("EstimateError")), "EstimateError"):
         scene["mesh"]["estimate_error"] = True
     return scene
 
-
-def _flag(value):
-    """A Boolean Toggle (or "true"/1) -> bool; nothing connected -> False."""
-    v = _first(value)
-    if isinstance(v, _STRING_TYPES):
-        if v.strip().lower() in ("", "false", "0", "no"):
-            return False
-        if v.strip().lower() in ("true", "1", "yes"):
-            return True
-        raise SceneInputError("EstimateError", "%r is not true or false; connect a Boolean "
-                              "Toggle" % (v,))
-    return bool(v)
 
 
 def solve(ghenv, inputs, rh=None, client_factory=None, poll_interval=0.3):

@@ -62,6 +62,7 @@ __all__ = [
     "build_scene",
     "format_path",
     "normalize_units",
+    "parse_flag",
     "parse_path",
     "unit_factor",
 ]
@@ -111,6 +112,23 @@ def _number(value, what, input_name):
     if not _isfinite(x):
         raise SceneInputError(input_name, "%s is %r; it must be a finite number" % (what, value))
     return x
+
+
+def parse_flag(value, input_name):
+    """A Boolean Toggle's value (or 0/1, "true"/"false", "yes"/"no") -> bool; nothing
+    connected (None, "") -> False; anything else is a SceneInputError naming the input."""
+    if value is None or isinstance(value, bool):
+        return bool(value)
+    if isinstance(value, (int, float)) and value in (0, 1):
+        return bool(value)
+    if isinstance(value, _STRING_TYPES):
+        key = value.strip().lower()
+        if key in ("", "false", "0", "no"):
+            return False
+        if key in ("true", "1", "yes"):
+            return True
+    raise SceneInputError(input_name, "%r is not true or false; connect a Boolean Toggle"
+                          % (value,))
 
 
 def _fmt(x):

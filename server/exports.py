@@ -163,11 +163,13 @@ def to_glb(result: dict, units: str) -> bytes:
 _RHINO_UNITS = {"mm": "Millimeters", "cm": "Centimeters", "m": "Meters"}
 
 
-def _rhino_mesh(V, F, colors=None):
+def rhino_mesh(V, F, colors=None):
+    """A rhino3dm Mesh of vertices ``V`` (n, 3) and faces ``F`` (m, 3), optional vertex
+    colours (n, >=3). Double-precision vertices (``Vertices.Add`` would round to float32)."""
     import rhino3dm
 
     m = rhino3dm.Mesh()
-    add_v = m.Vertices.Add
+    add_v = m.Vertices.AddPoint3d
     for x, y, z in V.tolist():
         add_v(x, y, z)
     add_f = m.Faces.AddFace
@@ -198,13 +200,13 @@ def to_3dm(result: dict, units: str) -> bytes:
     attrs.SetUserString("morph.k1_scale", repr(scale))
     attrs.SetUserString("morph.summary", json.dumps(result.get("summary", {})))
     attrs.SetUserString("morph.k1", json.dumps(k1.tolist()))
-    model.Objects.AddMesh(_rhino_mesh(V, F, k1_colors(k1, scale)), attrs)
+    model.Objects.AddMesh(rhino_mesh(V, F, k1_colors(k1, scale)), attrs)
     for p, ply in enumerate(result.get("plies", [])):
         layer = model.Layers.AddLayer(f"ply {p}", (160, 160, 160, 255))
         a = rhino3dm.ObjectAttributes()
         a.LayerIndex = layer
         a.Name = f"ply {p}"
-        model.Objects.AddMesh(_rhino_mesh(np.asarray(ply["vertices"], dtype=float).reshape(-1, 3), F), a)
+        model.Objects.AddMesh(rhino_mesh(np.asarray(ply["vertices"], dtype=float).reshape(-1, 3), F), a)
     fd, path = tempfile.mkstemp(suffix=".3dm")
     os.close(fd)
     try:

@@ -638,7 +638,7 @@ def build_hops_scene(payload: dict) -> tuple[dict, str, float, list[str]]:
 
     Raises :class:`HopsInputError` / :class:`gh_client.scene.SceneInputError`.
     """
-    from gh_client.scene import build_scene, normalize_units
+    from gh_client.scene import build_scene, normalize_units, parse_flag
 
     warnings: list[str] = []
     inputs, w = _collect(payload.get("values"))
@@ -680,7 +680,7 @@ def build_hops_scene(payload: dict) -> tuple[dict, str, float, list[str]]:
     preset = _item(inputs, "Preset", warnings, DEFAULT_PRESET)
     if isinstance(preset, str) and not preset.strip():
         preset = DEFAULT_PRESET
-    estimate = _flag(_item(inputs, "Estimate error", warnings, False), "Estimate error")
+    estimate = parse_flag(_item(inputs, "Estimate error", warnings, False), "Estimate error")
     scene = build_scene(
         outline=[[list(p) for p in r] for r in rings], angles=dict(angles),
         thickness=thickness, shrinkage=shrinkage, material=material,
@@ -690,16 +690,6 @@ def build_hops_scene(payload: dict) -> tuple[dict, str, float, list[str]]:
         scene["mesh"]["estimate_error"] = True
     return scene, unit_label, factor, warnings
 
-
-def _flag(value, name) -> bool:
-    """A Grasshopper boolean (or 0/1, "true"/"false") -> bool."""
-    if isinstance(value, bool):
-        return value
-    if isinstance(value, (int, float)) and value in (0, 1):
-        return bool(value)
-    if isinstance(value, str) and value.strip().lower() in ("true", "false", "1", "0", ""):
-        return value.strip().lower() in ("true", "1")
-    raise HopsInputError(f"{name}: {value!r} is not true or false; connect a Boolean Toggle.")
 
 
 # -- limits -----------------------------------------------------------------------------------
@@ -827,25 +817,12 @@ def _ascii(text: str) -> str:
 def rhino_mesh(result: dict):
     """The result's mid-surface as a rhino3dm Mesh (double-precision vertices), coloured by k1
     as in the 3DM export (white at 0, red +K, blue -K; K the 95th percentile of |k1|)."""
-    import rhino3dm
-
-    from .exports import k1_colors, k1_scale
+    from . import exports
 
     V = np.asarray(result["mesh"]["vertices"], dtype=float).reshape(-1, 3)
     F = np.asarray(result["mesh"]["faces"], dtype=np.int64).reshape(-1, 3)
-    k1 = np.asarray(result["fields"]["k1"], dtype=float)
-    m = rhino3dm.Mesh()
-    add_v = m.Vertices.AddPoint3d
-    for x, y, z in V.tolist():
-        add_v(x, y, z)
-    add_f = m.Faces.AddFace
-    for i, j, k in F.tolist():
-        add_f(i, j, k)
-    add_c = m.VertexColors.Add
-    for r, g, b in k1_colors(np.nan_to_num(k1), k1_scale(np.nan_to_num(k1)))[:, :3].tolist():
-        add_c(r, g, b)
-    m.Normals.ComputeNormals()
-    return m
+    k1 = np.nan_to_num(np.asarray(result["fields"]["k1"], dtype=float))
+    return exports.rhino_mesh(V, F, exports.k1_colors(k1, exports.k1_scale(k1)))
 
 
 def status_text(result: dict, unit: str) -> str:

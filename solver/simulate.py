@@ -132,9 +132,8 @@ def _guess_surface(rest: np.ndarray, s_star: np.ndarray, area: np.ndarray,
     E = np.array([[ebar[0], 0.5 * ebar[2]], [0.5 * ebar[2], ebar[1]]])
     span = float(np.max(np.ptp(rest, axis=0))) or 1.0
 
-    def stretched(P):
-        Q = (np.asarray(P, dtype=float) - c) @ (np.eye(2) + E).T
-        return Q @ u_dir, Q @ v_dir
+    def stretched(P):  # rest positions about the centre, stretched by the natural strain
+        return (np.asarray(P, dtype=float) - c) @ (np.eye(2) + E).T
 
     if abs(k_big) * span < 1e-9:
         def flat(P):
@@ -155,24 +154,23 @@ def _guess_surface(rest: np.ndarray, s_star: np.ndarray, area: np.ndarray,
     k_small = k_small / (1.0 + 2.0 * float(v_dir @ E @ v_dir))
 
     H, d = 0.5 * (k_big + k_small), 0.5 * (k_big - k_small)  # mean, twist in (s, r) axes
-    u, v = stretched(rest)
-    ext_s, ext_r = np.ptp((u + v) / np.sqrt(2.0)), np.ptp((u - v) / np.sqrt(2.0))
+    s_dir, r_dir = (u_dir + v_dir) / np.sqrt(2.0), (u_dir - v_dir) / np.sqrt(2.0)
+    Q = stretched(rest)
+    ext_s, ext_r = np.ptp(Q @ s_dir), np.ptp(Q @ r_dir)
     if (k_big * k_small < 0.0 and abs(k_small) >= 0.5 * abs(k_big)
-            and max(ext_s, ext_r) > max(np.ptp(u), np.ptp(v))):
+            and max(ext_s, ext_r) > max(np.ptp(Q @ u_dir), np.ptp(Q @ v_dir))):
         # a saddle on a panel longest along a bisector of its principal axes: in the
         # bisector axes s, r it is mostly a twist d s r; roll it into a helicoid about the
         # longer bisector (the shape of a twisted strip) instead of a cylinder along a
         # principal direction, which a long twisted strip is far from. (A panel longest
         # along a principal axis, like the paper's setup 3, keeps the cylinder.)
-        s_dir, r_dir = (u_dir + v_dir) / np.sqrt(2.0), (u_dir - v_dir) / np.sqrt(2.0)
         if ext_s < ext_r:  # twist about r instead: the same saddle with (s, r) -> (r, -s)
             s_dir, r_dir, d = r_dir, -s_dir, -d
 
         def helicoid(P):
-            u, v = stretched(P)
-            q = np.c_[u, v] @ np.c_[u_dir, v_dir].T  # back to panel axes (stretched)
-            s_, r_ = q @ s_dir, q @ r_dir
-            X = np.empty((len(u), 3))
+            Q = stretched(P)
+            s_, r_ = Q @ s_dir, Q @ r_dir
+            X = np.empty((len(Q), 3))
             X[:, :2] = c + np.outer(s_, s_dir) + np.outer(r_ * np.cos(d * s_), r_dir)
             X[:, 2] = r_ * np.sin(d * s_) + 0.5 * H * (s_**2 + r_**2)
             return X
@@ -182,7 +180,8 @@ def _guess_surface(rest: np.ndarray, s_star: np.ndarray, area: np.ndarray,
 
     def surface(P):
         # cylinder of curvature k_big along u; its axis is along v; centre on the +z side
-        u, v = stretched(P)
+        Q = stretched(P)
+        u, v = Q @ u_dir, Q @ v_dir
         phi = k_big * u
         X = np.empty((len(u), 3))
         X[:, :2] = c + np.outer(np.sin(phi) / k_big, u_dir) + np.outer(v, v_dir)

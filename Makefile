@@ -5,6 +5,8 @@ VENV    := .venv
 VPY     := $(VENV)/bin/python
 STAMP   := $(VENV)/.installed
 PORT    ?= 8000
+LINTED  := solver server gh_client tests bench docs
+TYPED   := solver server
 
 .PHONY: test serve lint bench venv cholmod clean
 
@@ -35,19 +37,18 @@ cholmod: $(VPY)
 	if $(VPY) -c "import sksparse.cholmod" 2>/dev/null; then echo "cholmod: available"; \
 	else echo "cholmod: not available; using SciPy SuperLU"; fi
 
+# Static checks first (ruff, then mypy); any finding fails the target.
 test: $(STAMP)
+	$(VPY) -m ruff check $(LINTED)
+	$(VPY) -m mypy $(TYPED)
 	$(VPY) -m pytest -q
 
 serve: $(STAMP)
-	@if [ -f server/__main__.py ]; then \
-		$(VPY) -m server --port $(PORT); \
-	else \
-		echo "The HTTP service (server/) is not built yet: see issue 5. Use 'python -m solver' headless."; \
-		exit 1; \
-	fi
+	$(VPY) -m server --port $(PORT)
 
 lint: $(STAMP)
-	$(VPY) -m ruff check solver tests bench
+	$(VPY) -m ruff check $(LINTED)
+	$(VPY) -m mypy $(TYPED)
 
 bench: $(STAMP)
 	$(VPY) bench/solver_scaling.py --quick

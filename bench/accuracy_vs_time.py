@@ -1,17 +1,18 @@
-"""Accuracy against time: mesh size x solver tolerance on the paper's setups (issue 4). Not a test.
+"""Accuracy against time: mesh size x solver tolerance on the paper's setups. Not a test.
 
 Every case is swept over explicit mesh sizes ``h = fraction * sqrt(panel area)`` (the same
-measure as the presets in ``solver/meshing.py``: preview 1/12, default 1/24, accurate 1/48)
-and over solver tolerances (``scene.solver.tolerance``). Each run records the curvature
-error against theory (where theory applies), the error against a reference run on a finer
-mesh than any swept one (``error_vs_finest``), Newton iterations, vertices and wall time.
+measure as the presets in ``solver/geometry/meshing.py``: preview 1/12, default 1/24,
+accurate 1/48) and over solver tolerances (``scene.solver.tolerance``). Each run records
+the curvature error against theory (where theory applies), the error against a reference
+run on a finer mesh than any swept one (``error_vs_finest``), Newton iterations, vertices
+and wall time.
 
 Cases
 -----
 ``timoshenko_ribbon``  Setup 1: 10 x 4 cm ribbon, two 0.1 cm plies of an isotropic-stiffness
                        material (E = 3500 MPa, nu = 0.3), the top one shrinking 1 % along x.
                        Theory: the model's exact answer, which is Timoshenko with finite
-                       strain. CLT (``tests.reference.clt_free_curvature``) with the Green
+                       strain. CLT (``solver.cases.clt_free_curvature``) with the Green
                        eigenstrain e = ((1 - eps)^2 - 1) / 2 gives K = 1.5 |e| / t per
                        reference length^2; the mid-surface is stretched by the natural
                        strain e / 2 (equal plies, equal stiffness), so the geometric
@@ -75,28 +76,18 @@ import math
 import os
 import platform
 import statistics
-import sys
 import time
 from pathlib import Path
 
+import numpy as np
+from common import json_safe
+
+import solver
+from solver import cases
+from solver.core.linalg import HAVE_CHOLMOD
+from solver.geometry.meshing import target_size
+
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
-
-import numpy as np  # noqa: E402
-
-import solver  # noqa: E402
-from solver.linalg import HAVE_CHOLMOD  # noqa: E402
-from solver.meshing import target_size  # noqa: E402
-
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import json_safe  # noqa: E402
-
-from tests.reference import clt_free_curvature, principal_curvatures_2d  # noqa: E402
-
-RESIN = {"E1": 3500.0, "E2": 3500.0, "G12": 3500.0 / 2.6, "nu12": 0.3, "density": 1200.0}
-CARBON_TEST = {"E1": 140000.0, "E2": 10000.0, "G12": 5000.0, "nu12": 0.3, "density": 1600.0}
-# the solver's carbon_epoxy preset (solver/materials.py), for the CLT reference
-CARBON_EPOXY = {"E1": 142000.0, "E2": 10300.0, "G12": 7200.0, "nu12": 0.27}
 
 FRACTIONS = (1 / 8, 1 / 12, 1 / 16, 1 / 24, 1 / 32, 1 / 48, 1 / 96)
 TOLERANCES = (1e-3, 1e-5, 1e-8, 1e-10)
@@ -107,81 +98,40 @@ QUICK_REF_FRACTION = 1 / 64
 TARGETS = {"preview": 0.05, "default": 0.02, "accurate": 0.005}
 
 
-def green(s):
-    """Green strain of the stretch 1 - s."""
-    return ((1.0 - s) ** 2 - 1.0) / 2.0
-
-
 # -- cases -------------------------------------------------------------------------------------
 
 
-def _ply(t, mat, angle, shrink):
-    return {"thickness": t, "material": mat, "fibers": {"kind": "uniform", "angle": angle},
-            "shrinkage": shrink}
-
-
-def timoshenko_ribbon(t=0.2, eps=0.01):
-    scene = {"units": "cm", "surface": {"kind": "ribbon", "length": 10, "width": 4},
-             "plies": [_ply(t / 2, RESIN, 0.0, 0.0),
-                       _ply(t / 2, RESIN, 90.0, {"transverse": eps, "fiber": 0.0})]}
-    return scene
-
-
-def timoshenko_theory(t=0.2, eps=0.01):
+def timoshenko_theory(scene):
     """(k1, k2) of the bilayer ribbon: CLT with Green eigenstrain / mid-surface stretch^2."""
-    e = green(eps)
-    k = clt_free_curvature([dict(RESIN, theta=0.0, h=t / 2, e1=0.0, e2=0.0),
-                            dict(RESIN, theta=90.0, h=t / 2, e1=0.0, e2=e)])
-    # natural mid-surface strain of two equal plies of equal stiffness: e / 2 along x
-    return float(k[0]) / (1.0 + e), 0.0
+    return cases.clt_geometric_curvature_x(cases.reference_plies(scene["plies"])), 0.0
 
 
-def clt_small_plate(eps=1e-6):
-    angles, h, L = (-20.0, 50.0, 10.0), 0.1, 4.0
-    plies = [_ply(h, CARBON_TEST, a, {"transverse": eps * (1 + 0.5 * i), "fiber": 0.0})
-             for i, a in enumerate(angles)]
-    scene = {"units": "cm", "surface": {"kind": "plate", "length": L, "width": L},
-             "plies": plies}
-    ref = [dict(CARBON_TEST, theta=a, h=h, e1=0.0, e2=green(eps * (1 + 0.5 * i)))
-           for i, a in enumerate(angles)]
-    k1, k2, _ = principal_curvatures_2d(clt_free_curvature(ref))
-    return scene, (float(k1), float(k2))
+def clt_theory(scene):
+    """(k1, k2) of the scene's laminate by linear CLT."""
+    plies = cases.reference_plies(scene["plies"])
+    k1, k2, _ = cases.principal_curvatures_2d(cases.clt_free_curvature(plies))
+    return float(k1), float(k2)
 
 
-def setup4(angle=45.0, t=0.4, eps=0.01, side=10.0):
-    scene = {"units": "cm", "surface": {"kind": "plate", "length": side, "width": side},
-             "plies": [_ply(t / 2, "carbon_epoxy", 0.0, eps),
-                       _ply(t / 2, "carbon_epoxy", angle, eps)]}
-    ref = [dict(CARBON_EPOXY, theta=0.0, h=t / 2, e1=0.0, e2=green(eps)),
-           dict(CARBON_EPOXY, theta=angle, h=t / 2, e1=0.0, e2=green(eps))]
-    k1, k2, ang = principal_curvatures_2d(clt_free_curvature(ref))
-    return scene, (float(k1), float(k2))
-
-
-def setup3(t=0.2, eps=0.01, width=4.0, length=10.0):
-    scene = {"units": "cm", "surface": {"kind": "ribbon", "length": length, "width": width},
-             "plies": [_ply(t / 2, "carbon_epoxy", 0.0, eps),
-                       _ply(t / 2, "carbon_epoxy", 90.0, eps)]}
-    ref = [dict(CARBON_EPOXY, theta=0.0, h=t / 2, e1=0.0, e2=green(eps)),
-           dict(CARBON_EPOXY, theta=90.0, h=t / 2, e1=0.0, e2=green(eps))]
-    k1, k2, _ = principal_curvatures_2d(clt_free_curvature(ref))
-    return scene, (float(k1), float(k2))
-
-
-def cases():
-    """name -> (scene without mesh/solver, area, theory (k1, k2), theory applies, note)."""
-    s4, c4 = setup4()
-    s3, c3 = setup3()
-    sp, cp = clt_small_plate()
+def cases_table():
+    """name -> (scene (its mesh is replaced per run), area, theory (k1, k2), theory applies,
+    note)."""
+    ribbon = cases.bilayer_ribbon(thickness=0.2, shrinkage=0.01)
+    rolled = cases.bilayer_ribbon(thickness=0.2, shrinkage=0.1)
+    plate = cases.clt_small_plate(shrinkage=1e-6)
+    s4 = cases.setup4()
+    s3 = cases.setup3()
     return {
-        "timoshenko_ribbon": (timoshenko_ribbon(), 40.0, timoshenko_theory(), True,
+        "timoshenko_ribbon": (ribbon, 40.0, timoshenko_theory(ribbon), True,
                               "setup 1, isotropic stiffness, t=0.2, eps=0.01; finite-strain "
                               "Timoshenko"),
-        "clt_small_plate": (sp, 16.0, cp, True, "4x4 cm carbon (-20/50/10), eps=1e-6; CLT"),
-        "setup4_45": (s4, 100.0, c4, False, "setup 4 at 45 deg, carbon_epoxy, t=0.4; vs finest"),
-        "setup3_frustrated": (s3, 40.0, c3, False, "setup 3, carbon_epoxy 0/90 both active, "
-                              "t=0.2; vs finest"),
-        "rolled_ribbon": (timoshenko_ribbon(0.2, 0.1), 40.0, timoshenko_theory(0.2, 0.1), True,
+        "clt_small_plate": (plate, 16.0, clt_theory(plate), True,
+                            "4x4 cm carbon (-20/50/10), eps=1e-6; CLT"),
+        "setup4_45": (s4, 100.0, clt_theory(s4), False,
+                      "setup 4 at 45 deg, carbon_epoxy, t=0.4; vs finest"),
+        "setup3_frustrated": (s3, 40.0, clt_theory(s3), False, "setup 3, carbon_epoxy 0/90 "
+                              "both active, t=0.2; vs finest"),
+        "rolled_ribbon": (rolled, 40.0, timoshenko_theory(rolled), True,
                           "setup 1 at 10 % shrinkage, t=0.2: rolls through 7.9 rad, "
                           "k h matters; finite-strain Timoshenko"),
     }
@@ -224,7 +174,7 @@ def curvature_error(k1, k2, ref):
 def sweep(names, fractions, tolerances, ref_fraction, log=print):
     rows, refs = [], {}
     for name in names:
-        scene, area, theory, applies, note = cases()[name]
+        scene, area, theory, applies, note = cases_table()[name]
         root = math.sqrt(area)
         log(f"\n[{name}] {note}")
         ref = run(scene, {"size": ref_fraction * root}, min(tolerances))
@@ -262,8 +212,8 @@ def _pct(x, digits=3):
 
 def presets_table(repeat=3, log=print):
     """The Timoshenko ribbon at each preset: error and median wall time."""
-    scene = timoshenko_ribbon()
-    theory = timoshenko_theory()
+    scene = cases.bilayer_ribbon(thickness=0.2, shrinkage=0.01)
+    theory = timoshenko_theory(scene)
     bare = 1.5 * 0.01 / 0.2
     out = []
     times = {p: [] for p in TARGETS}
@@ -396,7 +346,7 @@ def tolerance_savings(rows, log=print):
 
 def richardson_check(rows, tol=1e-8, log=print):
     """Estimated vs known error for every (h, 2 h) pair of the sweep at tolerance ``tol``."""
-    from solver.simulate import RICHARDSON_ORDER
+    from solver.error_estimate import RICHARDSON_ORDER
 
     f = 1.0 / (2.0**RICHARDSON_ORDER - 1.0)
     at = {(r["case"], round(1.0 / r["fraction"])): r for r in rows if r["tolerance"] == tol}
@@ -485,13 +435,13 @@ def main(argv=None) -> int:
     ap.add_argument("--plot", metavar="PNG", default=str(ROOT / "docs" / "figures" / "pareto.png"),
                     help="Pareto plot of error vs time (default docs/figures/pareto.png); "
                     "'' for none")
-    ap.add_argument("--cases", default=",".join(cases()), help="comma-separated subset")
+    ap.add_argument("--cases", default=",".join(cases_table()), help="comma-separated subset")
     ap.add_argument("--repeat", type=int, default=None, help="preset-table repeats (5; quick 3)")
     args = ap.parse_args(argv)
     names = [c.strip() for c in args.cases.split(",") if c.strip()]
-    unknown = set(names) - set(cases())
+    unknown = set(names) - set(cases_table())
     if unknown:
-        ap.error(f"unknown case(s) {sorted(unknown)}; choose from {', '.join(cases())}")
+        ap.error(f"unknown case(s) {sorted(unknown)}; choose from {', '.join(cases_table())}")
     fr = QUICK_FRACTIONS if args.quick else FRACTIONS
     tols = QUICK_TOLERANCES if args.quick else TOLERANCES
     ref_f = QUICK_REF_FRACTION if args.quick else REF_FRACTION

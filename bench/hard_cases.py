@@ -1,4 +1,4 @@
-"""Hard cases (tests/hard/cases.py): status, Newton iterations, load steps and time.
+"""Hard cases (``solver.cases.HARD_CASES``): status, Newton iterations, load steps and time.
 
 Runs every case twice in one process: with plain Newton only (``continuation=False``)
 and with the automatic load stepping (the default), so the two tables are side by side.
@@ -11,22 +11,19 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-import solver  # noqa: E402
-from tests.hard.cases import CASES  # noqa: E402
+import solver
+from solver.cases import HARD_CASES
 
 
 def run(name, cont, start="linear"):
     t0 = time.perf_counter()
     try:
-        r = solver.simulate(CASES[name](), continuation=cont, initial_guess=start)
+        r = solver.simulate(HARD_CASES[name](), continuation=cont, initial_guess=start)
     except Exception as exc:  # report, never crash the table
         return dict(case=name, continuation=cont, start=start,
                     status=f"error: {type(exc).__name__}",
@@ -48,7 +45,7 @@ def main():
                     help="initial guess: the linear-theory shape (default) or the flat panel, "
                          "a harder start that exercises the load stepping")
     args = ap.parse_args()
-    names = args.cases.split(",") if args.cases else list(CASES)
+    names = args.cases.split(",") if args.cases else list(HARD_CASES)
     rows = []
     for cont in (False, True):
         print(f"\n== {'with' if cont else 'without'} continuation, start: {args.start}")

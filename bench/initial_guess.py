@@ -14,33 +14,25 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import sys
 import time
 from pathlib import Path
 
+import solver
+from solver.cases import crossply_square, setup4, strip
+
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
-
-import solver  # noqa: E402
-from tests.validation.test_paper_setups import crossply, strip  # noqa: E402
-
-
-def carbon_plate(top, t):
-    return {"surface": {"kind": "plate", "length": 10, "width": 10},
-            "plies": [{"thickness": t, "material": "carbon_epoxy",
-                       "fibers": {"kind": "uniform", "angle": a}, "shrinkage": 0.01}
-                      for a in (0, top)], "mesh": {"preset": "default"}}
 
 
 def scenes():
     out = {}
     for top in (30, 45, 90):
         for t in (0.1, 0.2):
-            out[f"carbon plate 0/{top} t={2 * t:g}"] = carbon_plate(top, t)
+            out[f"carbon plate 0/{top} t={2 * t:g}"] = setup4(angle=top, thickness=2 * t,
+                                                             mesh="default")
     for x in (2.0, 3.0, 4.0, 4.5, 5.0, 5.5, 6.0, 7.0, 8.0):
-        out[f"cross-ply square L sqrt(k/t)={x:g}"] = crossply(x)[0]
+        out[f"cross-ply square L sqrt(k/t)={x:g}"] = crossply_square(x=x)
     for x in (2.0, 4.0, 6.0, 8.0):
-        out[f"+-45 strip w sqrt(k/t)={x:g}"] = strip(x)[0]
+        out[f"+-45 strip w sqrt(k/t)={x:g}"] = strip(x=x)
     for p in sorted((ROOT / "examples").glob("*.json")):
         out[f"example {p.stem}"] = json.loads(p.read_text())
     return out

@@ -49,21 +49,16 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
+import scipy
+from common import json_safe
+
+import solver
+from solver.core.linalg import HAVE_CHOLMOD
+from solver.geometry.meshing import build_mesh
+from solver.scene.checks import parse_scene
+
 ROOT = Path(__file__).resolve().parents[1]
-# Run from a checkout: the repository root first on the path.
-sys.path.insert(0, str(ROOT))
-
-import numpy as np  # noqa: E402
-import scipy  # noqa: E402
-
-import solver  # noqa: E402
-from solver.linalg import HAVE_CHOLMOD  # noqa: E402
-from solver.meshing import build_mesh  # noqa: E402
-from solver.scene import parse_scene  # noqa: E402
-
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import json_safe  # noqa: E402
-
 EXAMPLES = ROOT / "examples"
 CASES = [
     ("setup1", "setup1_bilayer_ribbon.json"),

@@ -55,14 +55,10 @@ import numpy as np
 import scipy
 import scipy.optimize as opt
 
-# Run from a checkout: the repository root first on the path (the script's own directory
-# is sys.path[0] otherwise, and an editable install may resolve ``solver`` lazily).
-sys.path.insert(0, str(__import__("pathlib").Path(__file__).resolve().parents[1]))
-
-import solver  # noqa: E402
-from solver import System, minimize  # noqa: E402
-from solver.linalg import available_backends  # noqa: E402
-from solver.terms import Anchors, Hinges, Loads, Membrane, Springs  # noqa: E402
+import solver
+from solver import System, minimize
+from solver.core.linalg import available_backends
+from solver.terms import Anchors, Hinges, Loads, Membrane, Springs
 
 W_NET = 0.5  # total weight of the net
 # Net support. With the four corners only (the first design) the net is not a

@@ -30,38 +30,44 @@ import argparse
 import copy
 import json
 import math
-import sys
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
+import numpy as np
+from scipy.optimize import brentq, minimize, minimize_scalar
 
-import numpy as np  # noqa: E402
-from scipy.optimize import brentq, minimize, minimize_scalar  # noqa: E402
-
-import solver  # noqa: E402
-from tests.reference import (  # noqa: E402
+import solver
+from solver.cases import (
+    CARBON_EPOXY,
+    EPS,
+    RESIN,
     angle_diff,
     bilayer_finite_strain,
+    bilayer_finite_strain_estimate,
+    bilayer_ribbon,
     clt_abd,
     clt_free_curvature,
-    clt_free_state,
+    clt_geometric_curvature_x,
+    clt_natural_curvature,
+    crossply_square,
+    isotropic,
     principal_curvatures_2d,
+    reference_plies,
+    setup1,
+    setup2,
+    setup3,
+    setup4,
+    strip,
     timoshenko_curvature,
 )
 
+ROOT = Path(__file__).resolve().parents[1]
 FIG = ROOT / "docs" / "figures"
 DOC = ROOT / "docs" / "validation.md"
 
 E = 3500.0
-RESIN = {"E1": E, "E2": E, "G12": E / 2.6, "nu12": 0.3, "density": 1200.0}
-RESIN_NU0 = {"E1": E, "E2": E, "G12": E / 2.0, "nu12": 0.0, "density": 1200.0}
 ORTHO5 = {"E1": E, "E2": E / 5, "G12": E / 5 / 2.6, "nu12": 0.3, "density": 1200.0}
 ORTHO20 = {"E1": E, "E2": E / 20, "G12": E / 20 / 2.6, "nu12": 0.3, "density": 1200.0}
-#: the solver's "carbon_epoxy" preset (solver/materials.py), for the theory side
-CARBON = {"E1": 142000.0, "E2": 10300.0, "G12": 7200.0, "nu12": 0.27, "density": 1580.0}
-EPS = 0.01
 DEFAULT = {"preset": "default"}
 
 
@@ -69,27 +75,7 @@ def log(*a):
     print(*a, flush=True)
 
 
-def green(s):
-    """Green strain of the cure stretch 1 - s (s > 0 shrinks)."""
-    return ((1.0 - s) ** 2 - 1.0) / 2.0
-
-
 # -- theory ------------------------------------------------------------------------------------
-
-
-def _ref_plies(mats_angles_h_shrink):
-    """Plies for tests.reference: (material, angle, h, shrink across, shrink along)."""
-    return [dict(E1=m["E1"], E2=m["E2"], G12=m["G12"], nu12=m["nu12"], theta=a, h=h,
-                 e1=green(sf), e2=green(st)) for m, a, h, st, sf in mats_angles_h_shrink]
-
-
-def clt_geometric_x(plies):
-    """Geometric curvature of the natural cylinder about y: K_xx / (1 + 2 eps*_xx).
-
-    K is the second fundamental form per reference length^2 (docs/model.md); along x the
-    natural mid-surface is stretched by (1 + 2 eps*_xx)^(1/2)."""
-    e, K = clt_free_state(plies)
-    return float(K[0] / (1.0 + 2.0 * e[0]))
 
 
 class PlateRitz:
@@ -146,18 +132,13 @@ class PlateRitz:
         return float(w @ dens)
 
 
-def crossply_plies(mat, t, eps):
-    """[0/90] laminate, both plies shrinking eps across their fibers (reference dicts)."""
-    return _ref_plies([(mat, 0.0, t / 2, eps, 0.0), (mat, 90.0, t / 2, eps, 0.0)])
-
-
 def ritz_crossply(mat, kind, t=0.2, eps=EPS, xs=()):
     """Bifurcation L_c sqrt(k/t) of the symmetric saddle, and the minimizer along xs.
 
     k = |K*_xx| = |K*_yy|, the linear-theory (CLT) curvature. Returns dict(xc, curve)."""
-    pl = crossply_plies(mat, t, eps)
-    _, K = clt_free_state(pl)
-    k = abs(K[0])
+    sq = crossply_square(side=1.0, thickness=t, shrinkage=eps, material=mat)
+    pl = reference_plies(sq["plies"])
+    k = clt_natural_curvature(sq["plies"])
     s = math.sqrt(t / k)
 
     def model(x):
@@ -228,14 +209,8 @@ def strip_wc(nu):
 # -- simulation --------------------------------------------------------------------------------
 
 
-def ply(t, mat, angle, shrink):
-    return {"thickness": t, "material": mat, "fibers": {"kind": "uniform", "angle": angle},
-            "shrinkage": shrink}
-
-
 def sim(scene, mesh=DEFAULT, keep_mesh=False, guess="linear"):
     sc = copy.deepcopy(scene)
-    sc.setdefault("units", "cm")
     sc["mesh"] = mesh
     t0 = time.perf_counter()
     r = solver.simulate(sc, initial_guess=guess)
@@ -258,40 +233,20 @@ def asym(k1, k2):
     return abs(a - b) / max(a + b, 1e-300)
 
 
-def ribbon(t, bot, top, width=4.0, length=10.0, fibers=None):
-    """bot/top: (material, angle, shrink); ``fibers`` overrides the two fiber specs."""
-    plies = [ply(t / 2, bot[0], bot[1], bot[2]), ply(t / 2, top[0], top[1], top[2])]
-    if fibers:
-        for p, f in zip(plies, fibers, strict=True):
-            p["fibers"] = f
-    return {"surface": {"kind": "ribbon", "length": length, "width": width}, "plies": plies}
-
-
-SHRINK_X = {"transverse": EPS, "fiber": 0.0}  # top ply at 90 deg: shrinks along x
-
-
 def fig5a(ts):
     rows = []
     for t in ts:
-        iso = sim(ribbon(t, (RESIN, 0.0, 0.0), (RESIN, 90.0, SHRINK_X)))
-        iso_th = clt_geometric_x(_ref_plies([(RESIN, 0.0, t / 2, 0.0, 0.0),
-                                             (RESIN, 90.0, t / 2, EPS, 0.0)]))
-        c1 = sim(ribbon(t, ("carbon_epoxy", 0.0, 0.0), ("carbon_epoxy", 90.0, EPS)))
-        cpl = _ref_plies([(CARBON, 0.0, t / 2, 0.0, 0.0), (CARBON, 90.0, t / 2, EPS, 0.0)])
-        c_clt = clt_geometric_x(cpl)
-        c_tim = timoshenko_curvature(EPS, t / 2, t / 2, CARBON["E1"], CARBON["E2"])
-        pix = [{"kind": "pixels", "angles": [[0.0] * 10] * 4},
-               {"kind": "pixels", "angles": [[90.0] * 10] * 4}]
-        c2 = sim(ribbon(t, ("carbon_epoxy", 0.0, 0.0), ("carbon_epoxy", 90.0, EPS),
-                        fibers=pix), keep_mesh=True)
+        iso_sc = bilayer_ribbon(thickness=t, shrinkage=EPS)
+        iso = sim(iso_sc)
+        iso_th = clt_geometric_curvature_x(reference_plies(iso_sc["plies"]))
+        c1_sc = setup1(thickness=t)
+        c1 = sim(c1_sc)
+        c_clt = clt_geometric_curvature_x(reference_plies(c1_sc["plies"]))
+        c_tim = timoshenko_curvature(EPS, t / 2, t / 2, CARBON_EPOXY["E1"], CARBON_EPOXY["E2"])
+        c2 = sim(setup2(thickness=t), keep_mesh=True)
         # the same fibers, but pixel values alternating 0/180 and 90/-90 (checkerboard): the
         # pixel borders become mesh edges, so the mesh differs while the physics does not
-        chk = [{"kind": "pixels", "angles": [[0.0 if (i + j) % 2 else 180.0 for j in range(10)]
-                                             for i in range(4)]},
-               {"kind": "pixels", "angles": [[90.0 if (i + j) % 2 else -90.0 for j in range(10)]
-                                             for i in range(4)]}]
-        c2b = sim(ribbon(t, ("carbon_epoxy", 0.0, 0.0), ("carbon_epoxy", 90.0, EPS),
-                         fibers=chk))
+        c2b = sim(setup2(thickness=t, pattern="checkerboard"))
         row = dict(t=t, iso=iso, iso_bare=1.5 * EPS / t, iso_theory=iso_th, carbon=c1,
                    carbon_clt=c_clt, carbon_timoshenko=c_tim, pixel=c2, pixel_borders=c2b)
         rows.append(row)
@@ -305,10 +260,10 @@ def fig5b(ts, widths):
     rows = []
     for w in widths:
         for t in ts:
-            r = sim(ribbon(t, ("carbon_epoxy", 0.0, EPS), ("carbon_epoxy", 90.0, EPS), width=w))
-            pl = _ref_plies([(CARBON, 0.0, t / 2, EPS, 0.0), (CARBON, 90.0, t / 2, EPS, 0.0)])
-            _, K = clt_free_state(pl)
-            k1c, k2c, angc = principal_curvatures_2d(K)
+            sc = setup3(thickness=t, width=w)
+            r = sim(sc)
+            k1c, k2c, angc = principal_curvatures_2d(
+                clt_free_curvature(reference_plies(sc["plies"])))
             k = max(abs(k1c), abs(k2c))
             rows.append(dict(w=w, t=t, sim=r, clt_k1=float(k1c), clt_k2=float(k2c),
                              clt_angle=float(angc), param=w * w * k / t))
@@ -317,20 +272,14 @@ def fig5b(ts, widths):
     return rows
 
 
-def setup4_scene(angle, t=0.4, side=10.0):
-    return {"surface": {"kind": "plate", "length": side, "width": side},
-            "plies": [ply(t / 2, "carbon_epoxy", 0.0, EPS),
-                      ply(t / 2, "carbon_epoxy", angle, EPS)]}
-
-
 def fig7(angles, sides):
     rows = []
     for side in sides:
         for a in angles:
-            r = sim(setup4_scene(a, side=side))
-            pl = _ref_plies([(CARBON, 0.0, 0.2, EPS, 0.0), (CARBON, a, 0.2, EPS, 0.0)])
-            _, K = clt_free_state(pl)
-            k1c, k2c, angc = principal_curvatures_2d(K)
+            sc = setup4(angle=a, side=side)
+            r = sim(sc)
+            k1c, k2c, angc = principal_curvatures_2d(
+                clt_free_curvature(reference_plies(sc["plies"])))
             rows.append(dict(side=side, angle=a, sim=r, clt_k1=float(k1c), clt_k2=float(k2c),
                              clt_angle=float(angc)))
             log(f"  L={side} angle={a:5.1f} k1={r['k1']:+.5f} k2={r['k2']:+.5f} "
@@ -340,21 +289,13 @@ def fig7(angles, sides):
 
 CROSSPLY_MATS = {
     "isotropic nu=0.3": RESIN,
-    "isotropic nu=0": RESIN_NU0,
+    "isotropic nu=0": isotropic(E, nu=0.0),
     "E1/E2=5": ORTHO5,
     "E1/E2=20": ORTHO20,
 }
 #: the values quoted in the issue (uniform-curvature Ritz)
 CROSSPLY_QUOTED = {"isotropic nu=0.3": 7.07, "isotropic nu=0": 5.41, "E1/E2=5": 5.87,
                    "E1/E2=20": 5.78}
-
-
-def crossply_scene(mat, x, t=0.2, eps=EPS):
-    k = abs(clt_free_state(crossply_plies(mat, t, eps))[1][0])
-    L = x * math.sqrt(t / k)
-    shrink = {"transverse": eps, "fiber": 0.0}
-    return {"surface": {"kind": "plate", "length": L, "width": L},
-            "plies": [ply(t / 2, mat, 0.0, shrink), ply(t / 2, mat, 90.0, shrink)]}, L, k
 
 
 def onset(run, lo, hi, thresh=0.1, steps=6, extra=(0.1, 0.25, 0.5), known=()):
@@ -400,7 +341,8 @@ def crossply(mats, curve_xs, div=28, check_div=40):
             f"({time.perf_counter() - t0:.0f}s)")
 
         def run(x, d=div, mat=mat):
-            sc, L, k = crossply_scene(mat, x)
+            sc = crossply_square(x=x, material=mat)
+            L, k = sc["surface"]["length"], clt_natural_curvature(sc["plies"])
             r = sim(sc, {"size": L / d})
             r.update(x=x, L=L, k=k, asym=asym(r["k1"], r["k2"]))
             log(f"    x={x:.4f} L={L:.3f} k1/k={r['k1'] / k:+.4f} k2/k={r['k2'] / k:+.4f} "
@@ -425,35 +367,23 @@ def crossply(mats, curve_xs, div=28, check_div=40):
 def finite_strain(epss, t=1.0, extra=((0.1, 0.2),)):
     rows = []
     for eps in epss:
-        sh = {"transverse": eps, "fiber": 0.0}
-        r = sim(ribbon(t, (RESIN, 0.0, 0.0), (RESIN, 90.0, sh)))
+        r = sim(bilayer_ribbon(thickness=t, shrinkage=eps))
         rows.append(dict(eps=eps, t=t, sim=r, ratio=r["k1"] * t / eps))
         log(f"  eps={eps:.3f} t={t} k t/eps={r['k1'] * t / eps:.4f} exact {bilayer_finite_strain(eps):.4f}"
-            f" brief {1.5 / (1 - eps / 2):.4f}")
+            f" brief {bilayer_finite_strain_estimate(eps):.4f}")
     for eps, tt in extra:
-        sh = {"transverse": eps, "fiber": 0.0}
         for mesh in (DEFAULT, {"preset": "accurate"}):
-            r = sim(ribbon(tt, (RESIN, 0.0, 0.0), (RESIN, 90.0, sh)), mesh)
+            r = sim(bilayer_ribbon(thickness=tt, shrinkage=eps), mesh)
             rows.append(dict(eps=eps, t=tt, sim=r, ratio=r["k1"] * tt / eps, mesh=mesh["preset"]))
             log(f"  eps={eps:.3f} t={tt} ({mesh['preset']}) k t/eps={r['k1'] * tt / eps:.4f}")
     return rows
 
 
-def strip_scene(x, aspect, t=0.2, eps=EPS, mat=RESIN):
-    pl = _ref_plies([(mat, -45.0, t / 2, eps, 0.0), (mat, 45.0, t / 2, eps, 0.0)])
-    _, K = clt_free_state(pl)
-    k1, k2, _ = principal_curvatures_2d(K)
-    k = float(max(abs(k1), abs(k2)))
-    w = x * math.sqrt(t / k)
-    sh = {"transverse": eps, "fiber": 0.0}
-    return {"surface": {"kind": "ribbon", "length": aspect * w, "width": w},
-            "plies": [ply(t / 2, mat, -45.0, sh), ply(t / 2, mat, 45.0, sh)]}, w, k
-
-
 def strips(curve_xs, aspect=4.0, div=12, checks=((6.0, 12), (4.0, 16))):
     """+-45 strips of width w = x sqrt(t/k), length aspect * w, mesh h = w / div."""
     def run(x, asp=aspect, d=div):
-        sc, w, k = strip_scene(x, asp)
+        sc = strip(x=x, aspect=asp)
+        w, k = sc["surface"]["width"], clt_natural_curvature(sc["plies"])
         r = sim(sc, {"size": w / d})
         r.update(x=x, w=w, k=k, asym=asym(r["k1"], r["k2"]), aspect=asp, div=d)
         log(f"    x={x:.4f} w={w:.3f} L/w={asp} h=w/{d} k1/k={r['k1'] / k:+.4f} "
@@ -471,7 +401,8 @@ def strips(curve_xs, aspect=4.0, div=12, checks=((6.0, 12), (4.0, 16))):
             chk[f"{asp}:{d}"] = [run(round(on["x0"] + dx, 3), asp, d) for dx in (-0.25, 0.3)]
     starts = []
     for x, asp in ((4.1, 6.0), (8.0, 4.0)):  # the default start against the flat panel
-        sc, w, k = strip_scene(x, asp)
+        sc = strip(x=x, aspect=asp)
+        w, k = sc["surface"]["width"], clt_natural_curvature(sc["plies"])
         for guess in ("linear", "flat"):
             r = sim(sc, {"size": w / div}, guess=guess)
             r.update(x=x, aspect=asp, start=guess, k1_k=r["k1"] / k, k2_k=r["k2"] / k)
@@ -572,7 +503,8 @@ def render_fig5a(rows, md):
     ax.plot(tt, 1.5 * EPS / tt, "k--", lw=1, label="Timoshenko 1.5 eps/t (equal isotropic plies)")
     ax.plot(t, [r["iso"]["k1"] for r in rows], "o", color="C2", mfc="none",
             label="setup 1, isotropic stiffness")
-    ctim = [timoshenko_curvature(EPS, x / 2, x / 2, CARBON["E1"], CARBON["E2"]) for x in tt]
+    ctim = [timoshenko_curvature(EPS, x / 2, x / 2, CARBON_EPOXY["E1"], CARBON_EPOXY["E2"])
+            for x in tt]
     ax.plot(tt, ctim, "--", color="gray", lw=1, label="Timoshenko, n = E1/E2 (carbon)")
     ax.plot(t, [r["carbon"]["k1"] for r in rows], "s-", color="green", ms=5,
             label="setup 1, carbon_epoxy")
@@ -815,7 +747,7 @@ def render_fig7(rows, md):
     kc = []
     dc = []
     for x in ath:
-        pl = _ref_plies([(CARBON, 0.0, 0.2, EPS, 0.0), (CARBON, x, 0.2, EPS, 0.0)])
+        pl = reference_plies(setup4(angle=x)["plies"])
         k1c, k2c, angc = principal_curvatures_2d(clt_free_curvature(pl))
         kc.append((k1c, k2c))
         dc.append(angc)
@@ -827,7 +759,7 @@ def render_fig7(rows, md):
             label="paper's sin(theta/2), scaled at 90")
     iso = []
     for x in ath:
-        pl = _ref_plies([(RESIN, 0.0, 0.2, EPS, 0.0), (RESIN, x, 0.2, EPS, 0.0)])
+        pl = reference_plies(setup4(angle=x, material=RESIN)["plies"])
         iso.append(principal_curvatures_2d(clt_free_curvature(pl))[0])
     ax.plot(ath, np.array(iso) * k90 / iso[-1], "-.", color="gray", lw=1,
             label="isotropic-stiffness CLT (= sin theta), scaled")
@@ -970,7 +902,8 @@ def render_crossply(res, md):
     vs_h = {n: r["onset"]["x0"] / r["ritz_hyer"]["xc"] - 1 for n, r in res.items()
             if r["onset"]["x0"]}
     # setup 4 (carbon cross-ply, 10 cm, t = 0.4) on the same axis
-    k4 = abs(clt_free_state(crossply_plies(CARBON, 0.4, EPS))[1][0])
+    k4 = clt_natural_curvature(crossply_square(side=10.0, thickness=0.4,
+                                               material="carbon_epoxy")["plies"])
     x4 = 10.0 * math.sqrt(k4 / 0.4)
     amp = ""
     if iso and "curve" in iso:
@@ -1038,7 +971,7 @@ def render_finite(rows, md):
     ee = np.linspace(0.0, max(e) * 1.02, 100)
     fig, ax = plt.subplots(figsize=(6.5, 4.2))
     ax.plot(ee, 1.5 + 0 * ee, "k:", lw=1, label="Timoshenko (small strain) 1.5")
-    ax.plot(ee, 1.5 / (1 - ee / 2), "--", color="gray", lw=1, label="1.5 / (1 - eps/2)")
+    ax.plot(ee, bilayer_finite_strain_estimate(ee), "--", color="gray", lw=1, label="1.5 / (1 - eps/2)")
     ax.plot(ee, bilayer_finite_strain(ee), "k-", lw=1,
             label="model exact: 1.5 (1 - eps/2) / (1 - eps + eps^2/2)")
     ax.plot(e, [r["ratio"] for r in main], "o", color="C3", label=f"simulation, t = {main[0]['t']:g} cm")
@@ -1520,7 +1453,7 @@ def render(data, bench=None):
         "checks that the paper's figures depend on. Curvatures are the interior medians of "
         "`result.summary` (1/cm); k1 >= k2, positive toward the top ply. The examples' "
         "`carbon_epoxy` preset (E1 = 142, E2 = 10.3, G12 = 7.2 GPa, nu12 = 0.27) is used for the "
-        "paper's setups; theory is CLT (`tests/reference.py`) with the same Green eigenstrain "
+        "paper's setups; theory is CLT (`solver/cases.py`) with the same Green eigenstrain "
         "as the model. Default mesh preset unless stated.",
         "",
     ]

@@ -2,7 +2,8 @@
 
 - :mod:`gh_client.client` - :class:`Client` for the HTTP service (wire format v1 dicts).
 - :mod:`gh_client.transport` - urllib and .NET (IronPython) HTTP transports.
-- :mod:`gh_client.scene` - plain lists -> a scene dict (:func:`build_scene`).
+- :mod:`gh_client.inputs` - the inputs' presets, defaults and units; plain lists -> a
+  scene dict (:func:`build_scene`).
 - :mod:`gh_client.results` - result fields, colour legend, direction segments, summaries.
 - :mod:`gh_client.worker` - the background job state machine of the components.
 - :mod:`gh_client.component` - the Morph component's solution, shared by both scripts.
@@ -15,7 +16,7 @@
 from __future__ import absolute_import
 
 from .client import Client, ClientError
-from .scene import SceneInputError, build_scene
+from .inputs import SceneInputError, build_scene
 from .worker import JobWorker
 
 __version__ = "0.1.0"

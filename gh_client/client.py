@@ -1,4 +1,4 @@
-"""A small client for the morphsim HTTP service (DESIGN.md, wire format v1).
+"""A small client for the morphsim HTTP service (wire format v1: docs/wire-format.md).
 
 Every method takes and returns plain dicts in wire format v1; no Rhino types here::
 
@@ -40,14 +40,15 @@ Standard library only; runs on IronPython 2.7 and CPython 3.9+.
 from __future__ import absolute_import, division, print_function
 
 import json
+import sys
 import time
 from email.utils import mktime_tz, parsedate_tz
 
 from .transport import TransportError, make_transport
 
-try:  # CPython 3
+if sys.version_info[0] >= 3:  # CPython 3
     from urllib.parse import quote as _quote  # novm (version-guarded import)
-except ImportError:  # Python 2 / IronPython 2.7
+else:  # Python 2 / IronPython 2.7
     from urllib import quote as _quote  # novm (version-guarded import)
 
 __all__ = [

@@ -5,7 +5,7 @@
 One solution of the component (:func:`solve`):
 
 1. Rhino inputs -> plain lists (:mod:`gh_client.rhino`) -> a scene
-   (:func:`gh_client.scene.build_scene`), in the document's units. Bad input: Status says
+   (:func:`gh_client.inputs.build_scene`), in the document's units. Bad input: Status says
    what is wrong, the job in flight (if any) is cancelled, nothing is sent.
 2. ``Run`` true: the component's :class:`~gh_client.worker.JobWorker` (one per component,
    kept across solutions) gets the scene. A new scene or server cancels the job in flight
@@ -27,11 +27,20 @@ Standard library only; runs on IronPython 2.7 and CPython 3.9+.
 
 from __future__ import absolute_import, division, print_function
 
+from .inputs import (
+    DEFAULT_MATERIAL,
+    DEFAULT_PRESET,
+    SceneInputError,
+    build_scene,
+    normalize_units,
+    parse_flag,
+    unit_label,
+)
 from .results import scale_result, status_lines
-from .scene import SceneInputError, build_scene, normalize_units, parse_flag
 from .worker import JobWorker, get_worker
 
-__all__ = ["DEFAULT_PRESET", "DEFAULT_SERVER", "INPUTS", "OPTIONAL_INPUTS", "OUTPUTS", "solve"]
+__all__ = ["DEFAULT_MATERIAL", "DEFAULT_PRESET", "DEFAULT_SERVER", "INPUTS", "OPTIONAL_INPUTS",
+           "OUTPUTS", "solve"]
 
 INPUTS = ("Outline", "Cutters", "Labels", "Thickness", "Shrinkage", "Angles", "Material",
           "Preset", "Server", "Run")
@@ -41,8 +50,6 @@ OUTPUTS = ("Mesh", "K1", "K2", "Dir1", "Status", "Residual")
 _STRING_TYPES = (type(u""), type(""))
 
 DEFAULT_SERVER = "http://127.0.0.1:8000"
-DEFAULT_PRESET = "preview"
-DEFAULT_MATERIAL = "carbon_epoxy"
 
 
 def _first(value):
@@ -97,7 +104,6 @@ def _scene(rh, inputs, units):
     return scene
 
 
-
 def solve(ghenv, inputs, rh=None, client_factory=None, poll_interval=0.3):
     """One solution of the Morph component: returns a dict of the six outputs."""
     if rh is None:
@@ -112,7 +118,7 @@ def solve(ghenv, inputs, rh=None, client_factory=None, poll_interval=0.3):
     status = []
     try:
         units = rh.document_units()
-        wire_units, factor = normalize_units(units)
+        factor = normalize_units(units)[1]
         scene = _scene(rh, inputs, units)
     except (SceneInputError, ValueError) as e:
         worker.cancel("input error")
@@ -145,7 +151,7 @@ def solve(ghenv, inputs, rh=None, client_factory=None, poll_interval=0.3):
         return out
 
     shown = scale_result(result, factor)
-    status.extend(status_lines(shown, wire_units if factor == 1.0 else _unit_word(units)))
+    status.extend(status_lines(shown, unit_label(units)))
     field = _text(inputs.get("Field")) or "k1"
     try:
         mesh, (lo, hi) = rh.result_mesh(shown, field, _float(inputs.get("Min")),
@@ -161,10 +167,3 @@ def solve(ghenv, inputs, rh=None, client_factory=None, poll_interval=0.3):
     out["Residual"] = shown.get("residual")
     out["Status"] = "\n".join(status)
     return out
-
-
-def _unit_word(units):
-    u = str(units or "").lower()
-    if u.startswith("unitsystem."):
-        u = u[len("unitsystem."):]
-    return {"inches": "in", "feet": "ft"}.get(u, u)

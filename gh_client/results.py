@@ -10,7 +10,7 @@ No Rhino here: :mod:`gh_client.rhino` turns these plain values into Rhino geomet
 - :func:`colour` / :func:`vertex_colours` - a blue-white-red ramp (ColorBrewer RdBu).
 - :func:`direction_segments` - a segment through each vertex along ``dir1`` (or ``dir2``).
 - :func:`scale_result` - a result in other length units (inches, feet: see
-  :func:`gh_client.scene.unit_factor`).
+  :func:`gh_client.inputs.unit_factor`).
 - :func:`status_lines` - a short text summary for a Grasshopper panel.
 
 Standard library only; runs on IronPython 2.7 and CPython 3.9+.

@@ -51,7 +51,7 @@ import System
 from System.Drawing import Color
 
 from . import results as _results
-from .scene import SceneInputError
+from .inputs import SceneInputError
 
 __all__ = [
     "curve_points",
@@ -143,7 +143,7 @@ def curve_points(curve, tolerance=None):
 
 
 def outline_rings(curves, tolerance=None):
-    """Closed curves -> rings ``[[x, y, z], ...]`` for :func:`gh_client.scene.build_scene`
+    """Closed curves -> rings ``[[x, y, z], ...]`` for :func:`gh_client.inputs.build_scene`
     (the largest becomes the outline, the others holes)."""
     rings = []
     for i, c in enumerate(to_list(curves)):
@@ -177,7 +177,7 @@ def points_xyz(points):
 
 def tree_branches(tree):
     """A data tree (``DataTree``/``GH_Structure``), a list of lists or a flat list ->
-    ``[(path tuple, [values]), ...]`` for :func:`gh_client.scene.build_scene`."""
+    ``[(path tuple, [values]), ...]`` for :func:`gh_client.inputs.build_scene`."""
     if tree is None:
         return None
     if hasattr(tree, "Paths") and hasattr(tree, "Branches"):

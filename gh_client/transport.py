@@ -34,11 +34,11 @@ from __future__ import absolute_import, division, print_function
 import socket
 import sys
 
-try:  # CPython 3
+if sys.version_info[0] >= 3:  # CPython 3
     import urllib.request as _urlreq  # novm (version-guarded import)
     from urllib.error import HTTPError as _HTTPError  # novm
     from urllib.error import URLError as _URLError  # novm
-except ImportError:  # Python 2 / IronPython 2.7
+else:  # Python 2 / IronPython 2.7
     import urllib2 as _urlreq  # novm (version-guarded import)
     from urllib2 import HTTPError as _HTTPError  # novm
     from urllib2 import URLError as _URLError  # novm
@@ -138,7 +138,8 @@ class UrllibTransport(object):
         req = _urlreq.Request(url, data=data)
         for k, v in (headers or {}).items():
             req.add_header(k, v)
-        req.get_method = lambda: method  # urllib2 has no method argument
+        # urllib2 has no method argument; typeshed forbids assigning to a method
+        req.get_method = lambda: method  # type: ignore[method-assign]
         try:
             resp = self._opener.open(req, timeout=timeout)
         except _HTTPError as e:  # 4xx / 5xx: still an HTTP answer

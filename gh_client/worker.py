@@ -316,7 +316,7 @@ class JobWorker(object):
 
 # -- one worker per component, kept across solutions -----------------------------------------
 
-_WORKERS = {}
+_WORKERS = {}  # type: dict
 _WORKERS_LOCK = threading.Lock()
 
 

@@ -1,9 +1,8 @@
 """The FastAPI application: middleware, error handlers, routers, lifespan.
 
-Adding a router (e.g. Hops) is one line in :func:`create_app`:
-``app.include_router(hops.router)``. A router gets the solve service from
-``request.app.state.service`` (:func:`server.common.get_service`) and reads scenes with
-:func:`server.scenes.read_scene`.
+Adding a router is one line in :func:`create_app`: ``app.include_router(x.router)``. A
+route gets the solve service as a typed dependency (a parameter ``service: ServiceDep``,
+:data:`server.common.ServiceDep`) and reads scenes with :func:`server.scenes.read_scene`.
 """
 
 from __future__ import annotations

@@ -1,10 +1,10 @@
-"""Helpers shared by the routers (and by routers added later, e.g. Hops)."""
+"""Helpers shared by the routers (server/routers/*, server/hops)."""
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Annotated, Literal
 
-from fastapi import HTTPException, Request
+from fastapi import Depends, HTTPException, Request
 from fastapi.responses import Response
 
 from .exports import MEDIA_TYPES
@@ -14,7 +14,12 @@ Format = Literal["json", "obj", "ply", "glb", "3dm"]
 
 
 def get_service(request: Request) -> SolveService:
+    """The app's solve service (set by :func:`server.app.create_app`)."""
     return request.app.state.service
+
+
+#: A route's parameter ``service: ServiceDep`` is the app's :class:`SolveService`.
+ServiceDep = Annotated[SolveService, Depends(get_service)]
 
 
 def busy_error(exc: QueueFull | ShuttingDown) -> HTTPException:

@@ -190,23 +190,27 @@ def to_3dm(result: dict, units: str) -> bytes:
     V, F, k1, _ = _arrays(result)
     scale = k1_scale(k1)
     model = rhino3dm.File3dm()
-    model.Settings.ModelUnitSystem = getattr(rhino3dm.UnitSystem, _RHINO_UNITS.get(units, "Centimeters"))
-    model.ApplicationName = "morphsim server"
+    # rhino3dm's bundled stubs declare these settable properties read-only ([misc]) and
+    # give AddMesh no attributes argument ([call-arg]); the library accepts both.
+    model.Settings.ModelUnitSystem = getattr(  # type: ignore[misc]
+        rhino3dm.UnitSystem, _RHINO_UNITS.get(units, "Centimeters"))
+    model.ApplicationName = "morphsim server"  # type: ignore[misc]
     mid_layer = model.Layers.AddLayer("mid-surface", (255, 255, 255, 255))
     attrs = rhino3dm.ObjectAttributes()
-    attrs.LayerIndex = mid_layer
-    attrs.Name = "mid-surface"
+    attrs.LayerIndex = mid_layer  # type: ignore[misc]
+    attrs.Name = "mid-surface"  # type: ignore[misc]
     attrs.SetUserString("morph.units", units)
     attrs.SetUserString("morph.k1_scale", repr(scale))
     attrs.SetUserString("morph.summary", json.dumps(result.get("summary", {})))
     attrs.SetUserString("morph.k1", json.dumps(k1.tolist()))
-    model.Objects.AddMesh(rhino_mesh(V, F, k1_colors(k1, scale)), attrs)
+    model.Objects.AddMesh(rhino_mesh(V, F, k1_colors(k1, scale)), attrs)  # type: ignore[call-arg]
     for p, ply in enumerate(result.get("plies", [])):
         layer = model.Layers.AddLayer(f"ply {p}", (160, 160, 160, 255))
         a = rhino3dm.ObjectAttributes()
-        a.LayerIndex = layer
-        a.Name = f"ply {p}"
-        model.Objects.AddMesh(rhino_mesh(np.asarray(ply["vertices"], dtype=float).reshape(-1, 3), F), a)
+        a.LayerIndex = layer  # type: ignore[misc]
+        a.Name = f"ply {p}"  # type: ignore[misc]
+        ply_mesh = rhino_mesh(np.asarray(ply["vertices"], dtype=float).reshape(-1, 3), F)
+        model.Objects.AddMesh(ply_mesh, a)  # type: ignore[call-arg]
     fd, path = tempfile.mkstemp(suffix=".3dm")
     os.close(fd)
     try:

@@ -36,28 +36,30 @@ class RequestLog:
         rid = uuid.uuid4().hex[:16]
         scope.setdefault("state", {})["request_id"] = rid
         t0 = time.perf_counter()
-        info = {"status": None, "bytes": 0}
+        status: int | None = None
+        n_bytes = 0
 
         async def send_wrapper(msg):
+            nonlocal status, n_bytes
             if msg["type"] == "http.response.start":
-                info["status"] = msg["status"]
+                status = msg["status"]
                 msg = dict(msg)
                 msg["headers"] = [*msg.get("headers", []), (b"x-request-id", rid.encode())]
             elif msg["type"] == "http.response.body":
-                info["bytes"] += len(msg.get("body", b""))
+                n_bytes += len(msg.get("body", b""))
             await send(msg)
 
         try:
             await self.app(scope, receive, send_wrapper)
         except BaseException:
-            info["status"] = info["status"] or 500
+            status = status or 500
             raise
         finally:
             client = scope.get("client")
             logs.event("request", method=scope.get("method"), path=scope.get("path"),
                        query=scope.get("query_string", b"").decode("latin-1") or None,
-                       status=info["status"], duration_s=round(time.perf_counter() - t0, 6),
-                       bytes=info["bytes"], client=client[0] if client else None,
+                       status=status, duration_s=round(time.perf_counter() - t0, 6),
+                       bytes=n_bytes, client=client[0] if client else None,
                        request_id=rid)
 
 

@@ -6,8 +6,8 @@ Everything a client can get wrong ends here as an :class:`fastapi.HTTPException`
   ``sync_max_vertices`` for ``POST /v1/simulate``, with a pointer to ``/v1/jobs``).
 - 400: not JSON (bad syntax, not UTF-8, numbers too long to read).
 - 422: FastAPI's shape ``{"detail": [{"loc": ["body", ...], "msg", "type"}]}`` for
-  schema errors (:func:`solver.errors.validation_detail`), geometric errors
-  (:meth:`solver.errors.SceneError.to_detail`) and bodies nested too deeply.
+  schema and geometric errors (:class:`solver.SceneError`, ``to_detail()``) and bodies
+  nested too deeply.
 
 JSON ``NaN`` and ``Infinity`` literals are read (Python's json accepts them) so that the
 schema rejects them with the path of the field. Parsing and validation run in a thread,
@@ -21,11 +21,9 @@ import json
 from dataclasses import dataclass
 
 from fastapi import HTTPException, Request
-from pydantic import ValidationError
 
-from solver.errors import SceneError, validation_detail
-from solver.meshing import estimate_vertices
-from solver.scene import Scene, parse_scene
+import solver
+from solver.geometry.meshing import UNCOUNTABLE
 
 from . import logs
 
@@ -66,7 +64,7 @@ async def read_body(request: Request, limit: int) -> bytes:
 @dataclass
 class ParsedScene:
     data: dict  # the scene as sent (JSON-compatible), for the worker
-    scene: Scene
+    scene: solver.Scene
     estimate: int
 
     @property
@@ -91,7 +89,7 @@ def _detail(loc, msg, typ):
     return [{"loc": ["body", *loc], "msg": msg, "type": typ}]
 
 
-def _parse(body: bytes, stats) -> tuple[dict, Scene, int | None]:
+def _parse(body: bytes, stats) -> tuple[dict, solver.Scene, int]:
     if not body.strip():
         raise HTTPException(400, "The request body is empty; send a scene as JSON.")
     try:
@@ -108,10 +106,8 @@ def _parse(body: bytes, stats) -> tuple[dict, Scene, int | None]:
         raise HTTPException(422, _detail((), f"The scene is nested more than {MAX_DEPTH} "
                                              "levels deep.", "value_error.depth"))
     try:
-        scene = parse_scene(data)
-    except ValidationError as exc:
-        raise HTTPException(422, validation_detail(exc)) from None
-    except SceneError as exc:
+        scene = solver.parse_scene(data)
+    except solver.SceneError as exc:
         raise HTTPException(422, exc.to_detail()) from None
     except Exception as exc:  # a solver bug: still the client's scene, so not a 500
         stats["solver_errors"] += 1
@@ -119,15 +115,11 @@ def _parse(body: bytes, stats) -> tuple[dict, Scene, int | None]:
         raise HTTPException(422, _detail((), f"The scene could not be checked ({type(exc).__name__}: "
                                              f"{exc}); the error has been logged.",
                                          "value_error.scene_check")) from None
-    try:
-        est = estimate_vertices(scene)
-    except (OverflowError, ZeroDivisionError, ValueError):
-        est = None  # sizes so extreme that the count overflows: far over any limit
-    return data, scene, est
+    return data, scene, solver.estimate_vertices(scene)
 
 
-def _too_many(est: int | None, limit: int, sync: bool) -> HTTPException:
-    about = "an uncountable number of" if est is None else f"about {est:,}"
+def _too_many(est: int, limit: int, sync: bool) -> HTTPException:
+    about = "an uncountable number of" if est >= UNCOUNTABLE else f"about {est:,}"
     if sync:
         msg = (f"The mesh would have {about} vertices, more than the limit of {limit:,} for "
                "synchronous solves; submit the scene to /v1/jobs instead (POST /v1/jobs), or "
@@ -136,10 +128,11 @@ def _too_many(est: int | None, limit: int, sync: bool) -> HTTPException:
         msg = (f"The mesh would have {about} vertices, more than the limit of {limit:,}; "
                "choose a coarser mesh (a larger mesh.size, or the preset 'preview' or "
                "'default') or fewer pixels.")
-    detail = [{"loc": ["body", "mesh"], "msg": msg, "type": "value_error.too_large",
-               "ctx": {"estimated_vertices": est, "limit": limit}}]
+    ctx: dict[str, object] = {"estimated_vertices": est, "limit": limit}
     if sync:
-        detail[0]["ctx"]["jobs_url"] = "/v1/jobs"
+        ctx["jobs_url"] = "/v1/jobs"
+    detail = [{"loc": ["body", "mesh"], "msg": msg, "type": "value_error.too_large",
+               "ctx": ctx}]
     return HTTPException(413, detail)
 
 
@@ -147,7 +140,7 @@ async def read_scene(request: Request, *, sync: bool) -> ParsedScene:
     settings = request.app.state.settings
     body = await read_body(request, settings.max_body_bytes)
     data, scene, est = await asyncio.to_thread(_parse, body, request.app.state.service.counters)
-    if est is None or est > settings.max_vertices:
+    if est > settings.max_vertices:
         raise _too_many(est, settings.max_vertices, sync=False)
     if sync and est > settings.sync_max_vertices:
         raise _too_many(est, settings.sync_max_vertices, sync=True)

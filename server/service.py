@@ -26,6 +26,9 @@ import asyncio
 import collections
 import math
 import multiprocessing
+import multiprocessing.context
+import multiprocessing.process
+import multiprocessing.synchronize
 import os
 import signal
 import threading
@@ -86,9 +89,9 @@ class Task:
     created_at: float = field(default_factory=time.time)
     started_at: float | None = None
     finished_at: float | None = None
-    proc: object = None
+    proc: multiprocessing.process.BaseProcess | None = None
     pid: int | None = None
-    cancel_ev: object = None
+    cancel_ev: multiprocessing.synchronize.Event | None = None
     outcome: tuple | None = None
     stop_reason: str | None = None  # "cancel" | "timeout" | "shutdown" | "disconnect" | "launch"
     stop_message: str = ""
@@ -112,7 +115,7 @@ _CONTEXTS: dict = {}
 _ENV_SET: list = []  # variables set only for the fork server, removed once it runs
 
 
-def worker_context(method: str, workers: int):
+def worker_context(method: str, workers: int) -> multiprocessing.context.BaseContext:
     """The multiprocessing context for solve workers (one per process, created once)."""
     key = method
     if key in _CONTEXTS:
@@ -135,8 +138,9 @@ def worker_context(method: str, workers: int):
     return ctx
 
 
-def _warm_up(ctx) -> None:
-    p = ctx.Process(target=worker.noop, daemon=True)
+def _warm_up(ctx: multiprocessing.context.BaseContext) -> None:
+    # typeshed declares Process on each concrete context, not on BaseContext
+    p = ctx.Process(target=worker.noop, daemon=True)  # type: ignore[attr-defined]
     p.start()
     p.join()
     # the fork server has its environment now; leave this process's as it was (with spawn
@@ -162,12 +166,24 @@ class SolveService:
         self._running: dict[str, Task] = {}
         self._jobs: dict[str, Task] = {}  # jobs not finished yet (queued or running)
         self._loop: asyncio.AbstractEventLoop | None = None
-        self._ctx = None
+        self._ctx: multiprocessing.context.BaseContext | None = None
         self._closing = False
         self._sweeper: asyncio.Task | None = None
         self._avg_s = 2.0  # running mean of solve durations, for Retry-After
         self.started_at = time.time()
         self.counters: collections.Counter = collections.Counter()
+
+    @property
+    def loop(self) -> asyncio.AbstractEventLoop:
+        """The event loop the service runs on (set by :meth:`start`)."""
+        assert self._loop is not None, "SolveService.start() has not run"
+        return self._loop
+
+    @property
+    def ctx(self) -> multiprocessing.context.BaseContext:
+        """The multiprocessing context of the workers (set by :meth:`start`)."""
+        assert self._ctx is not None, "SolveService.start() has not run"
+        return self._ctx
 
     # -- lifecycle ------------------------------------------------------------------------
 
@@ -267,7 +283,7 @@ class SolveService:
         when the client leaves (the solve is then stopped)."""
         self._admit()
         t = Task(id=new_id(), kind="sync", scene=scene, fmt=fmt, units=units, estimate=estimate)
-        t.future = self._loop.create_future()
+        t.future = self.loop.create_future()
         self._pending.append(t)
         self.counters["sync"] += 1
         self._pump()
@@ -302,16 +318,18 @@ class SolveService:
 
     def _launch(self, t: Task) -> None:
         s = self.settings
-        r, w = self._ctx.Pipe(duplex=False)
-        ev = self._ctx.Event()
+        r, w = self.ctx.Pipe(duplex=False)
+        ev = self.ctx.Event()
         job = t.kind == "job"
         kwargs = dict(
             max_vertices=s.max_vertices, fmt=t.fmt, units=t.units,
             out_path=str(self.store.result_path(t.id)) if job else None,
             tmp_dir=str(self.store.tmp) if job else None,
         )
-        p = self._ctx.Process(target=worker.run, args=(w, ev, t.scene), kwargs=kwargs,
-                              name=f"morph-solve-{t.id[:8]}", daemon=True)
+        # typeshed declares Process on each concrete context, not on BaseContext
+        p = self.ctx.Process(  # type: ignore[attr-defined]
+            target=worker.run, args=(w, ev, t.scene), kwargs=kwargs,
+            name=f"morph-solve-{t.id[:8]}", daemon=True)
         try:
             p.start()
         finally:
@@ -321,7 +339,7 @@ class SolveService:
         t.state, t.started_at = "running", time.time()
         self._running[t.id] = t
         limit = s.job_timeout_s if job else s.sync_timeout_s
-        t.timer = self._loop.call_later(limit, self._on_timeout, t)
+        t.timer = self.loop.call_later(limit, self._on_timeout, t)
         threading.Thread(target=self._reader, args=(t, r, p), name=f"reader-{t.id[:8]}",
                          daemon=True).start()
         if job:
@@ -330,7 +348,7 @@ class SolveService:
 
     def _reader(self, t: Task, conn, proc) -> None:
         """Thread: forward the worker's messages to the loop; report its exit."""
-        loop = self._loop
+        loop = self.loop
         try:
             while True:
                 msg = conn.recv()
@@ -367,9 +385,10 @@ class SolveService:
         t.stop_message = (f"The solve ran longer than the time limit of {limit:g} s and was "
                           "stopped; use a coarser mesh (mesh.preset 'preview' or a larger "
                           "mesh.size) or a looser solver.tolerance.")
+        assert t.cancel_ev is not None  # set with the process, before the timer
         t.cancel_ev.set()
         self._signal(t, signal.SIGTERM)
-        self._loop.call_later(0.5, self._signal, t, signal.SIGKILL)
+        self.loop.call_later(0.5, self._signal, t, signal.SIGKILL)
 
     def _signal(self, t: Task, sig) -> None:
         if t.pid is None or t.exited.is_set():
@@ -476,6 +495,7 @@ class SolveService:
             return
         if t.stop_reason is None:
             t.stop_reason, t.stop_message = reason, message
+        assert t.cancel_ev is not None  # a task past "queued" has its process
         t.cancel_ev.set()
         grace = self.settings.cancel_grace_s
         for sig, wait in ((None, grace), (signal.SIGTERM, 0.5), (signal.SIGKILL, 2.0)):
@@ -501,8 +521,8 @@ class SolveService:
                 out["queue_position"] = next(
                     (i for i, q in enumerate(self._pending) if q is t), None)
             return out
-        rec = self.store.get(job_id)
-        return None if rec is None else public_record(rec, self.settings.result_ttl_s)
+        stored = self.store.get(job_id)
+        return None if stored is None else public_record(stored, self.settings.result_ttl_s)
 
     def _notify(self, t: Task, kind: str, data) -> None:
         for q in list(t.subscribers):

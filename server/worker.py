@@ -84,10 +84,7 @@ def run(conn, cancel_event, scene: dict, *, max_vertices: int, fmt: str, units: 
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     _die_with_parent(conn)
     try:
-        from pydantic import ValidationError
-
         import solver
-        from solver.errors import SceneError, validation_detail
 
         from . import exports
 
@@ -98,10 +95,7 @@ def run(conn, cancel_event, scene: dict, *, max_vertices: int, fmt: str, units: 
         try:
             res = solver.simulate(scene, progress=progress, cancel=cancel_event.is_set,
                                   max_vertices=max_vertices)
-        except ValidationError as exc:
-            conn.send(("invalid", validation_detail(exc)))
-            return
-        except SceneError as exc:
+        except solver.SceneError as exc:
             conn.send(("invalid", exc.to_detail()))
             return
         result = res.to_dict()
@@ -113,6 +107,7 @@ def run(conn, cancel_event, scene: dict, *, max_vertices: int, fmt: str, units: 
 
             from .store import write_atomic
 
+            assert tmp_dir is not None  # the server gives it with out_path
             write_atomic(Path(out_path), data, Path(tmp_dir))
             conn.send(("done", _meta(result, len(data)), None))
     except BaseException as exc:  # report everything; the parent logs it

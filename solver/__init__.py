@@ -3,17 +3,25 @@
 Headless use::
 
     import solver
-    result = solver.simulate(scene)      # scene: dict in wire format v1
+    result = solver.simulate(scene)      # scene: dict in wire format v1 (docs/wire-format.md)
+    result.summary.k1, result.mesh.vertices   # numpy arrays; result.to_dict() for JSON
+
+Subpackages, in pipeline order: :mod:`solver.scene` (schema, checks, errors),
+:mod:`solver.geometry` (panel, arrangement, meshing, curvature), :mod:`solver.laminate`
+(materials, CLT, ply fields, shell model), :mod:`solver.effects`, :mod:`solver.terms`
+(energy terms), :mod:`solver.core` (System, Newton, linear algebra, continuation).
 """
 
 from . import terms
-from .errors import SceneError
-from .newton import MinimizeResult, minimize
+from .core.minimize import MinimizeResult, minimize
+from .core.system import System
+from .geometry.meshing import estimate_vertices
 from .result import Result
-from .scene import Scene
+from .scene.checks import parse_scene
+from .scene.errors import SceneError
+from .scene.schema import Scene
 from .simulate import simulate
-from .system import System
 
-__all__ = ["MinimizeResult", "Result", "Scene", "SceneError", "System", "minimize", "simulate",
-           "terms"]
+__all__ = ["MinimizeResult", "Result", "Scene", "SceneError", "System", "estimate_vertices",
+           "minimize", "parse_scene", "simulate", "terms"]
 __version__ = "0.1.0"

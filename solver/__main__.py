@@ -6,7 +6,9 @@ import argparse
 import json
 import sys
 
-from pydantic import ValidationError
+from .scene.errors import SceneError
+from .scene.schema import Scene
+from .simulate import simulate
 
 
 def _progress(info):
@@ -16,9 +18,6 @@ def _progress(info):
 
 
 def main(argv=None) -> int:
-    from .errors import SceneError, validation_detail
-    from .scene import Scene
-
     ap = argparse.ArgumentParser(prog="python -m solver", description=__doc__)
     sub = ap.add_subparsers(dest="cmd", required=True)
     run = sub.add_parser("run", help="simulate a scene file")
@@ -32,8 +31,6 @@ def main(argv=None) -> int:
         print(json.dumps(Scene.model_json_schema(), indent=2))
         return 0
 
-    from .simulate import simulate
-
     try:
         text = sys.stdin.read() if args.scene == "-" else open(args.scene, encoding="utf-8").read()
         data = json.loads(text)
@@ -42,12 +39,9 @@ def main(argv=None) -> int:
         return 2
     try:
         res = simulate(data, progress=None if args.quiet else _progress)
-    except ValidationError as exc:
-        for d in validation_detail(exc):
-            print(f"error: {d['msg']}", file=sys.stderr)
-        return 2
     except SceneError as exc:
-        print(f"error: {exc}", file=sys.stderr)
+        for d in exc.to_detail():
+            print(f"error: {d['msg']}", file=sys.stderr)
         return 2
     if not args.quiet:
         sys.stderr.write("\n" + res.message + "\n")

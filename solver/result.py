@@ -1,15 +1,45 @@
-"""The result, wire format v1 (DESIGN.md), as pydantic v2 models.
+"""The result, wire format v1 (docs/wire-format.md), as pydantic v2 models.
 
-``Result.to_dict()`` is the JSON the service returns; the headless API returns the
-same object. Every float in a result is finite: :func:`solver.simulate` never builds a
-result from NaN or Inf (it returns the best finite iterate with an honest status).
+Headless, a :class:`Result` holds numpy arrays (``result.mesh.vertices`` is (n, 3),
+``result.fields.k1`` is (n,), ...); ``Result.to_dict()`` builds the wire format (nested
+lists) at the boundary, for HTTP and the CLI. Every float in a result is finite:
+:func:`solver.simulate` never builds a result from NaN or Inf (it returns the best finite
+iterate with an honest status).
 """
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, PlainSerializer, PlainValidator, WithJsonSchema
+
+
+def _tolist(a: np.ndarray) -> list:
+    return a.tolist()
+
+
+def _schema(item: str, ndim: int) -> WithJsonSchema:
+    schema: dict = {"type": item}
+    for _ in range(ndim):
+        schema = {"type": "array", "items": schema}
+    return WithJsonSchema(schema)
+
+
+def _floats(v) -> np.ndarray:
+    return np.asarray(v, dtype=float)
+
+
+def _ints(v) -> np.ndarray:
+    return np.asarray(v, dtype=np.int64)
+
+
+_AS_LISTS = PlainSerializer(_tolist, return_type=list)
+# ndarray fields: validated to float / int64 arrays, serialized as nested lists
+Vector = Annotated[np.ndarray, PlainValidator(_floats), _AS_LISTS, _schema("number", 1)]
+Matrix = Annotated[np.ndarray, PlainValidator(_floats), _AS_LISTS, _schema("number", 2)]
+IntVector = Annotated[np.ndarray, PlainValidator(_ints), _AS_LISTS, _schema("integer", 1)]
+IntMatrix = Annotated[np.ndarray, PlainValidator(_ints), _AS_LISTS, _schema("integer", 2)]
 
 Status = Literal["converged", "max_iterations", "stalled", "cancelled"]
 
@@ -31,23 +61,23 @@ class Timing(_Model):
 
 
 class MeshOut(_Model):
-    vertices: list[list[float]] = Field(description="mid-surface, (n, 3), scene units")
-    faces: list[list[int]] = Field(description="(m, 3); right-hand normals toward the top ply")
-    rest: list[list[float]] = Field(description="flat-panel positions, (n, 2)")
+    vertices: Matrix = Field(description="mid-surface, (n, 3), scene units")
+    faces: IntMatrix = Field(description="(m, 3); right-hand normals toward the top ply")
+    rest: Matrix = Field(description="flat-panel positions, (n, 2)")
 
 
 class PlyOut(_Model):
-    vertices: list[list[float]] = Field(description="the ply's mid-plane sheet, same faces")
+    vertices: Matrix = Field(description="the ply's mid-plane sheet, (n, 3), same faces as the mesh")
 
 
 class Fields(_Model):
-    k1: list[float]
-    k2: list[float]
-    dir1: list[list[float]]
-    dir2: list[list[float]]
-    mean: list[float]
-    gaussian: list[float]
-    region: list[int] = Field(description="per face: region (arrangement face) index")
+    k1: Vector = Field(description="larger principal curvature per vertex, 1/unit")
+    k2: Vector = Field(description="smaller principal curvature per vertex, 1/unit")
+    dir1: Matrix = Field(description="(n, 3) unit tangent of k1")
+    dir2: Matrix = Field(description="(n, 3) unit tangent of k2")
+    mean: Vector = Field(description="(k1 + k2) / 2 per vertex")
+    gaussian: Vector = Field(description="k1 k2 per vertex")
+    region: IntVector = Field(description="per face: region (arrangement face) index")
 
 
 class Summary(_Model):
@@ -103,7 +133,7 @@ class Result(_Model):
     summary: Summary
     history: list[HistoryItem]
     error_estimate: ErrorEstimate | None = Field(
-        None, description="present when scene.mesh.estimate_error is true")
+        default=None, description="present when scene.mesh.estimate_error is true")
     diagnostics: dict = Field(default_factory=dict,
                               description="solver details: term costs, load steps, backend")
 

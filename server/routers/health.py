@@ -8,12 +8,13 @@ from fastapi import APIRouter, Request
 
 import solver
 
+from ..common import ServiceDep
+
 router = APIRouter(tags=["health"])
 
 
 @router.get("/healthz", summary="Liveness and load")
-async def healthz(request: Request) -> dict:
-    svc = request.app.state.service
+async def healthz(request: Request, svc: ServiceDep) -> dict:
     return {
         "status": "stopping" if svc.closing else "ok",
         "version": solver.__version__,

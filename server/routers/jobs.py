@@ -10,10 +10,10 @@ from typing import Annotated
 from fastapi import APIRouter, HTTPException, Query, Request
 from fastapi.responses import FileResponse, JSONResponse, StreamingResponse
 
-from ..common import Format, busy_error, file_headers, get_service
+from ..common import Format, ServiceDep, busy_error, file_headers
 from ..exports import MEDIA_TYPES, render
 from ..scenes import read_scene
-from ..service import QueueFull, ShuttingDown
+from ..service import QueueFull, ShuttingDown, SolveService
 from ..store import JOB_ID, write_atomic
 from .openapi import ERRORS, JOB_EXAMPLE, SCENE_BODY
 
@@ -25,8 +25,8 @@ def _not_found(job_id: str) -> HTTPException:
                               "for MORPH_RESULT_TTL_S seconds).")
 
 
-def _record_or_404(request: Request, job_id: str) -> dict:
-    rec = get_service(request).record(job_id) if JOB_ID.match(job_id) else None
+def _record_or_404(svc: SolveService, job_id: str) -> dict:
+    rec = svc.record(job_id) if JOB_ID.match(job_id) else None
     if rec is None:
         raise _not_found(job_id)
     return rec
@@ -37,21 +37,21 @@ def _record_or_404(request: Request, job_id: str) -> dict:
              responses={202: {"description": "Accepted", "content": {"application/json": {
                  "example": {"id": JOB_EXAMPLE, "status_url": f"/v1/jobs/{JOB_EXAMPLE}"}}}},
                  **ERRORS})
-async def submit(request: Request):
-    svc = get_service(request)
+async def submit(request: Request, svc: ServiceDep):
     parsed = await read_scene(request, sync=False)
     try:
         task = svc.submit_job(parsed.data, units=parsed.units, estimate=parsed.estimate)
     except (QueueFull, ShuttingDown) as exc:
         raise busy_error(exc) from None
     rec = svc.record(task.id)
+    assert rec is not None  # the job was just submitted
     return JSONResponse(rec, status_code=202, headers={"Location": rec["status_url"]})
 
 
 @router.get("/{job_id}", summary="State and progress of a job",
             responses={404: {"description": "Unknown or expired job"}})
-async def status(request: Request, job_id: str):
-    return _record_or_404(request, job_id)
+async def status(svc: ServiceDep, job_id: str):
+    return _record_or_404(svc, job_id)
 
 
 def _sse(kind: str, data) -> bytes:
@@ -68,9 +68,8 @@ def _sse(kind: str, data) -> bytes:
                                             "`event: progress` (iteration, residual, "
                                             "energy, elapsed_s)"},
                        404: {"description": "Unknown or expired job"}})
-async def events(request: Request, job_id: str):
-    _record_or_404(request, job_id)
-    svc = get_service(request)
+async def events(svc: ServiceDep, job_id: str):
+    _record_or_404(svc, job_id)
 
     async def stream():
         yield b"retry: 2000\n\n"
@@ -86,8 +85,9 @@ async def events(request: Request, job_id: str):
                              "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Result"}}}},
                        404: {"description": "Unknown or expired job"},
                        409: {"description": "The job has not finished, or has no result"}})
-async def result(request: Request, job_id: str, fmt: Annotated[Format, Query(alias="format")] = "json"):
-    rec = _record_or_404(request, job_id)
+async def result(svc: ServiceDep, job_id: str,
+                 fmt: Annotated[Format, Query(alias="format")] = "json"):
+    rec = _record_or_404(svc, job_id)
     state = rec["state"]
     if state in ("queued", "running"):
         raise HTTPException(409, f"The job is {state}; its result is not ready. Poll "
@@ -95,7 +95,7 @@ async def result(request: Request, job_id: str, fmt: Annotated[Format, Query(ali
                             headers={"Retry-After": "1"})
     if state != "done":
         raise HTTPException(409, f"The job is {state} and has no result: {rec['message']}")
-    store = get_service(request).store
+    store = svc.store
     src = store.result_path(job_id)
     if not src.exists():  # expired between the lookup and now
         raise _not_found(job_id)
@@ -119,9 +119,9 @@ async def result(request: Request, job_id: str, fmt: Annotated[Format, Query(ali
                            "the worker process has stopped (within about a second). A "
                            "finished job is returned unchanged.",
                responses={404: {"description": "Unknown or expired job"}})
-async def cancel(request: Request, job_id: str):
-    _record_or_404(request, job_id)
-    rec = await get_service(request).cancel(job_id)
+async def cancel(svc: ServiceDep, job_id: str):
+    _record_or_404(svc, job_id)
+    rec = await svc.cancel(job_id)
     if rec is None:
         raise _not_found(job_id)
     return rec

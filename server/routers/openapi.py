@@ -7,6 +7,8 @@ models' JSON Schemas are merged into ``components.schemas`` by :func:`install`.
 
 from __future__ import annotations
 
+from typing import Any
+
 from fastapi import FastAPI
 from fastapi.openapi.utils import get_openapi
 
@@ -32,7 +34,7 @@ SCENE_BODY = {
 }
 
 _DETAIL = {"application/json": {"schema": {"$ref": "#/components/schemas/HTTPValidationError"}}}
-ERRORS = {
+ERRORS: dict[int | str, dict[str, Any]] = {
     400: {"description": "The body is not JSON"},
     401: {"description": "Missing or wrong API key (when MORPH_API_KEY is set)"},
     413: {"description": "Body too large, or the mesh would have too many vertices "
@@ -46,9 +48,9 @@ ERRORS = {
 
 def install(app: FastAPI) -> None:
     from solver.result import Result
-    from solver.scene import Scene
+    from solver.scene.schema import Scene
 
-    def openapi():
+    def openapi() -> dict[str, Any]:
         if app.openapi_schema:
             return app.openapi_schema
         schema = get_openapi(title=app.title, version=app.version,
@@ -64,7 +66,8 @@ def install(app: FastAPI) -> None:
         app.openapi_schema = schema
         return schema
 
-    app.openapi = openapi
+    # FastAPI's documented way to customise the schema is to replace this method
+    app.openapi = openapi  # type: ignore[method-assign]
 
 
 _FASTAPI_ERRORS = {

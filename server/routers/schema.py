@@ -1,4 +1,4 @@
-"""``GET /v1/schema/scene``: the scene's JSON Schema (``solver.scene.Scene``)."""
+"""``GET /v1/schema/scene``: the scene's JSON Schema (``solver.Scene``)."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ from functools import lru_cache
 
 from fastapi import APIRouter
 
-from solver.scene import Scene
+from solver.scene.schema import Scene
 
 router = APIRouter(prefix="/v1", tags=["schema"])
 

@@ -6,7 +6,7 @@ from typing import Annotated
 
 from fastapi import APIRouter, HTTPException, Query, Request
 
-from ..common import Format, busy_error, client_gone, get_service, payload_response
+from ..common import Format, ServiceDep, busy_error, client_gone, payload_response
 from ..scenes import read_scene
 from ..service import QueueFull, ShuttingDown
 from .openapi import ERRORS, SCENE_BODY
@@ -28,8 +28,8 @@ router = APIRouter(prefix="/v1", tags=["simulate"])
                      "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Result"}}}},
                **ERRORS},
 )
-async def simulate(request: Request, fmt: Annotated[Format, Query(alias="format")] = "json"):
-    svc = get_service(request)
+async def simulate(request: Request, svc: ServiceDep,
+                   fmt: Annotated[Format, Query(alias="format")] = "json"):
     parsed = await read_scene(request, sync=True)
     try:
         out = await svc.solve(parsed.data, fmt=fmt, units=parsed.units, estimate=parsed.estimate,
@@ -37,9 +37,11 @@ async def simulate(request: Request, fmt: Annotated[Format, Query(alias="format"
     except (QueueFull, ShuttingDown) as exc:
         raise busy_error(exc) from None
     if out.kind == "done":
+        assert out.payload is not None and out.meta is not None  # "done" carries both
         return payload_response(out.payload, fmt, request.state.request_id,
                                 {"X-Solver-Status": out.meta["status"]})
     if out.kind == "invalid":
+        assert out.detail is not None  # "invalid" carries the detail list
         # the mesher's own vertex cap (past the estimate) is "too large" too
         too_big = all(d.get("loc") == ["body", "mesh"] and "vertices" in d.get("msg", "")
                       for d in out.detail)

@@ -9,7 +9,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..scene.errors import SceneError
 from ..terms.loads import Loads
+from .base import Build, Effect
 
 
 class GravityLoads(Loads):
@@ -31,8 +33,18 @@ def vertex_weights(faces, area, fields, length_m: float, g: float) -> np.ndarray
     return np.bincount(faces.ravel(), weights=np.repeat(w_face / 3.0, 3), minlength=n)
 
 
-def term(faces, area, fields, length_m: float, spec) -> GravityLoads:
-    w = vertex_weights(faces, area, fields, length_m, spec.g)
-    d = np.asarray(spec.direction, dtype=float)
-    vertical = bool(np.allclose(np.abs(d), [0.0, 0.0, 1.0]))
-    return GravityLoads(np.arange(len(w)), np.outer(w, d), vertical)
+class Gravity(Effect):
+    name = "gravity"
+
+    def check(self, scene) -> None:
+        fx = scene.effects
+        if not fx.supports and fx.ground is None and self.spec.g > 0:
+            raise SceneError(("effects", "gravity"), "A free panel under gravity just falls: add "
+                             "supports or a ground to effects.")
+
+    def apply(self, build: Build) -> None:
+        F = build.model.faces
+        w = vertex_weights(F, build.area, build.fields, build.length_m, self.spec.g)
+        d = np.asarray(self.spec.direction, dtype=float)
+        vertical = bool(np.allclose(np.abs(d), [0.0, 0.0, 1.0]))
+        build.model.system.add(GravityLoads(np.arange(len(w)), np.outer(w, d), vertical))

@@ -20,7 +20,7 @@ class _Model(BaseModel):
 class Gravity(_Model):
     """Self-weight from each ply's density, in real units (the scene's ``units``)."""
 
-    g: float = Field(9.81, ge=0, description="acceleration in m/s^2")
+    g: float = Field(default=9.81, ge=0, description="acceleration in m/s^2")
     direction: Annotated[list[float], Field(min_length=3, max_length=3)] = [0.0, 0.0, -1.0]
 
     @field_validator("direction")

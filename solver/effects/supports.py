@@ -13,16 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-
-def constraint_geometry(supports):
-    """Extra mesh constraints: (points (k, 2), segments [((x0, y0), (x1, y1)), ...])."""
-    pts, segs = [], []
-    for s in supports or []:
-        if s.points is not None:
-            pts.extend(tuple(p) for p in s.points)
-        else:
-            segs.append((tuple(s.segment[0]), tuple(s.segment[1])))
-    return np.asarray(pts, dtype=float).reshape(-1, 2), segs
+from .base import Build, Effect
 
 
 def _on_segment(V, a, b, tol):
@@ -32,6 +23,26 @@ def _on_segment(V, a, b, tol):
     u = np.clip(((V - a) @ t) / L2, 0.0, 1.0) if L2 > 0 else np.zeros(len(V))
     d = np.linalg.norm(V - (a + u[:, None] * t), axis=1)
     return d <= tol
+
+
+class Supports(Effect):
+    name = "supports"
+    flat_start = True
+    keep_start = True
+
+    def mesh_constraints(self):
+        pts: list[tuple[float, ...]] = []
+        segs: list[tuple[tuple[float, ...], tuple[float, ...]]] = []
+        for sup in self.spec:
+            if sup.points is not None:
+                pts.extend(tuple(p) for p in sup.points)
+            else:
+                segs.append((tuple(sup.segment[0]), tuple(sup.segment[1])))
+        return np.asarray(pts, dtype=float).reshape(-1, 2), segs
+
+    def apply(self, build: Build) -> None:
+        mask = fixed_mask(build.model, self.spec, build.span)
+        build.fixed = mask if build.fixed is None else (build.fixed | mask)
 
 
 def fixed_mask(model, supports, size: float) -> np.ndarray:

@@ -8,8 +8,13 @@ from __future__ import annotations
 
 import numpy as np
 
+from .base import Effect
 
-def stretch_factors(fields, spec):
-    """Multiplicative stretches (P, m) along and across the fibers."""
-    dT = float(spec.delta_T)
-    return 1.0 + np.asarray(fields.alpha1) * dT, 1.0 + np.asarray(fields.alpha2) * dT
+
+class Thermal(Effect):
+    name = "thermal"
+
+    def stretch(self, fields):
+        """Multiplicative stretches (P, m) along and across the fibers."""
+        dT = float(self.spec.delta_T)
+        return 1.0 + np.asarray(fields.alpha1) * dT, 1.0 + np.asarray(fields.alpha2) * dT

@@ -7,7 +7,7 @@ A term is a sum of element energies. Each element touches ``k`` vertices, listed
 - ``gradient``: (m, k, 3) element gradients (d e / d x_vertex),
 - ``hessian``: (m, 3k, 3k) element Hessians, local DOF order (v0.x, v0.y, v0.z, v1.x, ...).
 
-The :class:`~solver.system.System` scatters these into the global arrays through an
+The :class:`~solver.core.system.System` scatters these into the global arrays through an
 index map built once, so a term never touches sparse matrices itself.
 """
 

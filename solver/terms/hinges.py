@@ -218,7 +218,7 @@ def _expand_hessian(H9: np.ndarray, out: np.ndarray | None = None) -> np.ndarray
 
 # Elements per block in the Hessian evaluation: the temporaries (about ten (c, 9, 9)
 # arrays) then stay in cache and are recycled by the allocator instead of being
-# page-faulted in afresh; measured ~2x faster than one pass over 200k hinges.
+# page-faulted in afresh.
 _CHUNK = 2048
 
 

@@ -15,35 +15,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..laminate.clt import rotate_stiffness, rotate_strain_to_reference
 from .base import Evaluation, Term, as_index
-
-
-def strain_rotation(angle: np.ndarray) -> np.ndarray:
-    """T (m, 3, 3) mapping engineering-Voigt strain from the reference frame to the
-    material frame rotated by ``angle`` (radians, counter-clockwise)."""
-    c, s = np.cos(angle), np.sin(angle)
-    T = np.empty(np.shape(angle) + (3, 3))
-    T[..., 0, 0] = c * c
-    T[..., 0, 1] = s * s
-    T[..., 0, 2] = c * s
-    T[..., 1, 0] = s * s
-    T[..., 1, 1] = c * c
-    T[..., 1, 2] = -c * s
-    T[..., 2, 0] = -2 * c * s
-    T[..., 2, 1] = 2 * c * s
-    T[..., 2, 2] = c * c - s * s
-    return T
-
-
-def rotate_stiffness(C_mat: np.ndarray, angle: np.ndarray) -> np.ndarray:
-    """Stiffness (m, 3, 3) in the reference frame from ``C_mat`` in the material frame."""
-    T = strain_rotation(angle)
-    return np.einsum("...ki,...kl,...lj->...ij", T, C_mat, T)
-
-
-def rotate_strain_to_reference(E_mat: np.ndarray, angle: np.ndarray) -> np.ndarray:
-    """Engineering-Voigt strain (m, 3) from the material frame to the reference frame."""
-    return np.einsum("...ij,...j->...i", strain_rotation(-np.asarray(angle)), E_mat)
 
 
 class CSTKinematics:

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 import solver
-from solver.scene import parse_scene
+from solver.scene.checks import parse_scene
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 FILES = sorted(EXAMPLES.glob("*.json"))

@@ -1,10 +1,10 @@
 """gh_client.client against a live HTTP server, from CPython.
 
 The server is a tiny fake of the service (``http.server`` in a thread) that implements the
-routes of DESIGN.md with canned JSON, plus scripted answers for the error paths (422 with
+routes of docs/wire-format.md with canned JSON, plus scripted answers for the error paths (422 with
 detail, 413, 503 with Retry-After, 401 without the API key, non-JSON bodies, slow answers).
-At the end, an optional test runs the same calls against the real ``server`` package when it
-exists and starts (skipped otherwise).
+At the end, a test runs the same calls against the real ``server`` package (started as a
+subprocess; a server that does not start fails the test).
 """
 
 from __future__ import annotations
@@ -464,8 +464,6 @@ def _free_port():
 
 @pytest.fixture
 def real_server(tmp_path):
-    if not (ROOT / "server" / "__main__.py").exists():
-        pytest.skip("server/__main__.py does not exist yet")
     port = _free_port()
     env = dict(os.environ)
     for key in [k for k in env if "API_KEY" in k.upper()]:
@@ -481,14 +479,14 @@ def real_server(tmp_path):
         while True:
             if proc.poll() is not None:
                 log.seek(0)
-                pytest.skip("the server did not start (import error?): %s"
+                pytest.fail("the server did not start (import error?): %s"
                             % log.read()[-300:].decode("utf-8", "replace"))
             try:
                 c.health()
                 break
             except ClientError:
                 if time.time() > deadline:
-                    pytest.skip("the server did not answer /healthz within 15 s")
+                    pytest.fail("the server did not answer /healthz within 15 s")
                 time.sleep(0.2)
         yield url
     finally:

@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 
 import gh_client
-from gh_client.scene import SceneInputError
+from gh_client.inputs import SceneInputError
 from gh_client.worker import forget_worker
 
 ROOT = Path(__file__).resolve().parents[2]

@@ -1,13 +1,12 @@
-"""The Grasshopper Hops endpoint (server/hops.py), with inputs encoded as Hops sends them:
+"""The Grasshopper Hops endpoint (server/hops/), with inputs encoded as Hops sends them:
 geometry as rhino3dm/RhinoCommon JSON inside a string, numbers and text as JSON text,
 points as {"X", "Y", "Z"}; item and list inputs in branch "0" (or "{0}"), trees with
-Grasshopper paths."""
+Grasshopper paths. Solves run in the server's worker pool (the app from create_app)."""
 
 from __future__ import annotations
 
 import json
 import math
-from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -16,7 +15,12 @@ from fastapi import FastAPI
 from fastapi.testclient import TestClient
 
 import solver
+from gh_client.inputs import DEFAULT_MATERIAL, DEFAULT_PRESET
 from server import hops
+from server.app import create_app
+from server.common import get_service
+from server.config import Settings
+from server.service import QueueFull, SyncOutcome
 
 INPUTS = ["Outline", "Cutters", "Labels", "Thickness", "Shrinkage", "Angles", "Material",
           "Preset", "Estimate error"]
@@ -111,10 +115,13 @@ def two_plies(t=0.1, angles=((0, 0.0), (90, 0.01))):
              "fibers": {"kind": "uniform", "angle": a}, "shrinkage": s} for a, s in angles]
 
 
+def settings(tmp_path, **kw) -> Settings:
+    return Settings.from_env(environ={}, data_dir=tmp_path / "data", workers=1, **kw)
+
+
 @pytest.fixture(scope="module")
-def client():
-    app = FastAPI()
-    app.include_router(hops.router)
+def client(tmp_path_factory):
+    app = create_app(settings(tmp_path_factory.mktemp("hops")))
     with TestClient(app, raise_server_exceptions=False) as c:
         yield c
 
@@ -152,6 +159,8 @@ def test_metadata(client):
     assert by["Cutters"]["AtLeast"] == 0 and by["Labels"]["AtLeast"] == 0  # optional lists
     assert by["Thickness"]["AtLeast"] == 1 and by["Thickness"]["AtMost"] > 1
     assert by["Material"]["Default"] == "carbon_epoxy" and by["Preset"]["Default"] == "preview"
+    assert (by["Material"]["Default"], by["Preset"]["Default"]) == (DEFAULT_MATERIAL,
+                                                                    DEFAULT_PRESET)
     assert by["Labels"]["ParamType"] == "Point" and by["Angles"]["ParamType"] == "Number"
     outs = {p["Name"]: p for p in meta["Outputs"]}
     assert outs["Mesh"]["ResultType"] == "Rhino.Geometry.Mesh"
@@ -426,48 +435,65 @@ def test_unknown_input_is_a_warning(client):
     assert any("Colour" in w for w in ans["warnings"])
 
 
-def test_size_limits():
+def test_size_limits(tmp_path):
     """Over the vertex limit: an error pointing to the job API; close to it: a warning."""
-    app = FastAPI()
-    app.include_router(hops.router)
-    with TestClient(app) as c:
-        app.state.settings = SimpleNamespace(sync_max_vertices=120)
-        ans = solve(c, request(rect(4, 2)))  # preview: about 200 vertices
-        assert "/v1/jobs" in ans["errors"][0] and "120" in ans["errors"][0]
-        app.state.settings = SimpleNamespace(sync_max_vertices=300)
-        ans = solve(c, request(rect(4, 2)))
-        assert ans["errors"] == [] and any("/v1/jobs" in w for w in ans["warnings"])
+    for limit, refused in ((120, True), (300, False)):
+        app = create_app(settings(tmp_path / str(limit), sync_max_vertices=limit))
+        with TestClient(app) as c:
+            ans = solve(c, request(rect(4, 2)))  # preview: about 200 vertices
+        if refused:
+            assert "/v1/jobs" in ans["errors"][0] and "120" in ans["errors"][0]
+        else:
+            assert ans["errors"] == [] and any("/v1/jobs" in w for w in ans["warnings"])
     assert hops.predicted_seconds(5_000) < hops.BUDGET_FRACTION * hops.HOPS_TIMEOUT_S
     assert hops.predicted_seconds(200_000) > hops.HOPS_TIMEOUT_S
 
 
-def test_local_time_limit():
-    """Without the worker pool the solve runs in a thread and is cancelled at the budget."""
-    scene = {"units": "cm", "surface": freeform(4, 2), "plies": two_plies(),
-             "mesh": {"preset": "preview"}}
-    kind, message = hops._simulate_here(scene, 10_000, 0.0)
-    assert kind == "timeout" and "stopped" in message
+class StubService:
+    """Stands in for the SolveService: answers every solve with ``outcome``."""
+
+    def __init__(self, outcome, settings):
+        self.outcome = outcome
+        self.settings = settings
+        self.solves = []
+
+    async def solve(self, scene, *, fmt, units, estimate, disconnected=None):
+        self.solves.append((scene, fmt, units, estimate))
+        if isinstance(self.outcome, Exception):
+            raise self.outcome
+        return self.outcome
 
 
-# -- through the real app (solve in the worker pool) ------------------------------------------
+@pytest.mark.parametrize("outcome,words", [
+    (SyncOutcome("timeout", message="The solve ran longer than 60 s and was stopped."),
+     ["stopped", "within 100 s", "/v1/jobs"]),
+    (QueueFull(7), ["busy", "7 s"]),
+    (SyncOutcome("invalid", detail=[{"loc": ["body", "plies", 1, "thickness"],
+                                     "msg": "plies[1].thickness: is too thick", "type": "x"}]),
+     ["Thickness[1]: is too thick."]),
+    (SyncOutcome("unavailable", message="No worker could be started"), ["No worker"]),
+], ids=["timeout", "busy", "invalid", "unavailable"])
+def test_service_outcomes(tmp_path, outcome, words):
+    """The service's answer, whatever it is, becomes a Hops error (200, text in errors); the
+    solve goes to the service with the scene, its units and its size estimate."""
+    stub = StubService(outcome, Settings(data_dir=tmp_path))
+    app = FastAPI()
+    app.include_router(hops.router)
+    app.dependency_overrides[get_service] = lambda: stub
+    with TestClient(app) as c:
+        ans = solve(c, request(rect(4, 2)))
+    for w in words:
+        assert w in ans["errors"][0], ans["errors"]
+    assert output(ans, "Status")[0].startswith("error: ")
+    ((scene, fmt, units, estimate),) = stub.solves
+    assert (fmt, units, scene["units"]) == ("json", "cm", "cm") and 50 < estimate < 1000
 
 
-def test_through_server_app(tmp_path):
-    from server.app import create_app
-    from server.config import Settings
+# -- the OpenAPI document -----------------------------------------------------------------------
 
-    app = create_app(Settings.from_env(environ={}, data_dir=tmp_path / "data", workers=1))
-    if not any(getattr(r, "path", None) == "/hops/morph" for r in app.routes):
-        app.include_router(hops.router)
-    with TestClient(app, raise_server_exceptions=False) as c:
-        meta = c.get("/hops/morph").json()
-        assert [p["Name"] for p in meta["Inputs"]] == INPUTS
-        ans = ok(c, request(rect(4, 2)), "/solve")
-        res = solver.simulate({"units": "cm", "surface": freeform(4, 2), "plies": two_plies(),
-                               "mesh": {"preset": "preview"}}).to_dict()
-        np.testing.assert_allclose(output(ans, "K1"), res["fields"]["k1"], rtol=1e-12)
-        V, _ = mesh_arrays(decoded_mesh(ans))
-        np.testing.assert_allclose(V, res["mesh"]["vertices"], atol=1e-12)
-        bad = solve(c, request(rect(4, 2), thickness=[-1]), "/hops/solve")
-        assert "Thickness" in bad["errors"][0]
-        assert "/hops/solve" in c.get("/openapi.json").json()["paths"]
+
+def test_openapi_lists_the_routes(client):
+    paths = client.get("/openapi.json").json()["paths"]
+    assert {"/hops", "/hops/morph", "/hops/solve", "/solve"} <= set(paths)
+    assert not paths["/hops/solve"]["post"].get("parameters")  # the service is no parameter
+

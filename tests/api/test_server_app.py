@@ -30,7 +30,7 @@ def wait_state(c, job_id, states, timeout=30.0):
 
 
 def test_schema_and_docs(app_client):
-    from solver.scene import Scene
+    from solver.scene.schema import Scene
 
     r = app_client.get("/v1/schema/scene")
     assert r.status_code == 200 and r.json() == Scene.model_json_schema()

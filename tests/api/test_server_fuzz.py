@@ -159,11 +159,9 @@ def test_bases_solve(fuzz_client):
 
 
 def test_no_solver_errors(fuzz_client):
-    """Runs after the generators (file order). Known solver bug: a finite but absurd
-    thickness (e.g. 1e300) passes the schema and then fails in the model builder
-    ("k must be finite"); reported to the solver's owners."""
+    """Runs after the generators (file order): no scene they sent made the solver raise
+    (a 422 of type solver_error / value_error.scene_check is a solver bug, not an answer)."""
     assert fuzz_client.app.state.stats["internal_errors"] == 0
-    if SOLVER_ERRORS:
-        kinds = sorted({m for m, _ in SOLVER_ERRORS})
-        pytest.xfail(f"{len(SOLVER_ERRORS)} scene(s) made the solver raise: {kinds}; "
-                     f"first: {SOLVER_ERRORS[0][1]}")
+    kinds = sorted({m for m, _ in SOLVER_ERRORS})
+    assert not SOLVER_ERRORS, (f"{len(SOLVER_ERRORS)} scene(s) made the solver raise: {kinds}; "
+                               f"first: {SOLVER_ERRORS[0][1] if SOLVER_ERRORS else ''}")

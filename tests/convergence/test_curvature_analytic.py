@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from solver.curvature import principal_curvatures
+from solver.geometry.curvature import principal_curvatures
 
 RES = (16, 32, 64)  # grid cells per side
 JITTER = 0.3  # interior parameter jitter, fraction of a cell

@@ -1,22 +1,18 @@
-"""The start of Newton's method (``solver.simulate.linear_guess``).
+"""The start of Newton's method (``solver.initial_guess.linear_guess``).
 
 Measured with bench/initial_guess.py over 24 scenes: 466 Newton iterations from the old
 start (saddle amplitude kept up to w^2 k/t = 20, width along the principal axes,
 directors mapped flat), 224 from this one; same equilibria.
 """
 
-import importlib
-
 import numpy as np
 import pytest
 
 import solver
-from solver.clt import laminate, plane_stress_Q
-from solver.model import build_shell_model
-from tests.validation.test_paper_setups import strip
-
-sim = importlib.import_module("solver.simulate")
-
+from solver import initial_guess as sim
+from solver.cases import strip
+from solver.laminate.clt import laminate, plane_stress_Q
+from solver.laminate.model import build_shell_model
 
 # -- the uniform-curvature relaxation ---------------------------------------------------------
 
@@ -96,8 +92,7 @@ def test_narrow_twisted_strip_starts_as_a_helicoid():
     the strip's true width, rolled into a helicoid about its length) converges in 8 Newton
     iterations (44 when the width was measured along the diagonals, 22 from flat); assert
     at most 15."""
-    sc, k = strip(2.0)
-    r = solver.simulate(sc)
+    r = solver.simulate(strip(x=2.0))
     assert r.status == "converged", r.message
     assert r.iterations <= 15, r.iterations
     assert r.summary.k1 == pytest.approx(-r.summary.k2, rel=0.02)

@@ -5,7 +5,7 @@ import pytest
 import scipy.sparse as sp
 
 from solver import System, minimize
-from solver.linalg import HAVE_CHOLMOD, Factorizer, NotPositiveDefinite, available_backends
+from solver.core.linalg import HAVE_CHOLMOD, Factorizer, NotPositiveDefinite, available_backends
 from solver.terms import Anchors, Loads, Membrane, Springs
 
 
@@ -158,3 +158,41 @@ def test_missing_cholmod_is_a_clear_error():
         pytest.skip("CHOLMOD installed")
     with pytest.raises(ValueError, match="scikit-sparse"):
         Factorizer("cholmod")
+
+
+def von_mises_truss(half_span=0.6, rest=1.0):
+    """Two springs from held supports at x = -+half_span to a free apex, all on a line.
+
+    Straight, both springs are compressed (rest length > half-span): by symmetry the net
+    force on the apex is zero, and its transverse stiffness is negative, so the straight
+    truss is a saddle. The minima are the two buckled states with the apex at
+    y = +-sqrt(rest^2 - half_span^2), springs at rest length, energy 0. The truss is kept
+    in the xy plane (z held) so that those minima are isolated."""
+    X = np.array([[-half_span, 0.0, 0.0], [0.0, 0.0, 0.0], [half_span, 0.0, 0.0]])
+    s = System(3)
+    s.add(Springs([0, 1], [1, 2], rest, 1.0))
+    fixed = np.zeros((3, 3), dtype=bool)
+    fixed[[0, 2]] = True
+    fixed[1, 2] = True
+    return s, X, fixed
+
+
+def test_saddle_start_escapes_to_a_stable_buckled_state():
+    s, X, fixed = von_mises_truss()
+    r = minimize(s, X, fixed=fixed, tol=1e-10)
+    assert r.history[0]["residual"] == 0.0  # the start is an exact equilibrium
+    assert r.success and r.stable is True, r.message
+    assert "left a saddle point" in r.message
+    assert [h["regularization"] for h in r.history].count("saddle-escape") == 1
+    assert abs(r.x[1, 1]) == pytest.approx(0.8, rel=1e-9)
+    assert r.x[1, 0] == pytest.approx(0.0, abs=1e-9)
+    assert r.energy < 1e-18
+    again = minimize(s, X, fixed=fixed, tol=1e-10)
+    np.testing.assert_array_equal(again.x, r.x)  # the escape is deterministic
+
+
+def test_fun_is_the_final_energy():
+    s, P = sagging_net(m=6)
+    for r in (minimize(s, P), minimize(s, P, max_iter=2), minimize(s, P, check_stability=False)):
+        assert r.fun == r.energy
+        assert r.fun == pytest.approx(s.energy(r.x), rel=1e-12)

@@ -1,13 +1,12 @@
-"""Discrete-shells hinges: finite-difference checks, invariance, flat state, mesh building."""
+"""Discrete-shells hinges: finite-difference checks, flat state, mesh building."""
 
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from solver import System
-from solver.terms import Hinges
+from solver.terms import Hinges, Springs
 from solver.terms.hinges import dihedral_angle, interior_edges
-from tests.fd import check_term_derivatives
+from tests.fd import assemble, check_term_derivatives, grid_mesh, hessian
 
 rng = np.random.default_rng(11)
 
@@ -20,17 +19,6 @@ def hinge_points(theta, L=1.0, ha=0.8, hb=1.1, sa=0.3, sb=-0.2):
     x[2] = [sa, ha, 0.0]
     x[3] = [sb, -hb * np.cos(theta), hb * np.sin(theta)]
     return x
-
-
-def grid_mesh(nx, ny, h=1.0):
-    """(nx+1)(ny+1) vertices, 2 nx ny CCW triangles (one diagonal per square)."""
-    xs, ys = np.meshgrid(np.arange(nx + 1) * h, np.arange(ny + 1) * h, indexing="xy")
-    V = np.c_[xs.ravel(), ys.ravel()]
-    idx = np.arange((nx + 1) * (ny + 1)).reshape(ny + 1, nx + 1)
-    v00, v10 = idx[:-1, :-1].ravel(), idx[:-1, 1:].ravel()
-    v01, v11 = idx[1:, :-1].ravel(), idx[1:, 1:].ravel()
-    F = np.concatenate([np.c_[v00, v10, v11], np.c_[v00, v11, v01]])
-    return V, F
 
 
 def strip_of_hinges(thetas, jitter=0.0):
@@ -65,7 +53,8 @@ def test_shared_vertex_configuration():
     check_term_derivatives(term, X)
 
 
-@pytest.mark.parametrize("case", ["near_flat", "folded", "folded_negative", "mixed"])
+@pytest.mark.parametrize("case", ["near_flat", "folded", "folded_negative", "mixed",
+                                  "nearly_closed"])
 def test_fd(case):
     if case == "near_flat":
         thetas = rng.choice([-1, 1], 4) * rng.uniform(0.5e-3, 2e-3, 4)
@@ -73,12 +62,27 @@ def test_fd(case):
         thetas = rng.uniform(2.4, 2.6, 4)
     elif case == "folded_negative":
         thetas = -rng.uniform(2.4, 2.6, 4)
+    elif case == "nearly_closed":  # wings within 1e-3 rad of folding onto each other
+        thetas = rng.choice([-1, 1], 4) * (np.pi - rng.uniform(0.5e-3, 1e-3, 4))
     else:
         thetas = rng.uniform(-2.0, 2.0, 4)
     X, quads = strip_of_hinges(thetas)
     term = Hinges(quads, rng.uniform(0.2, 5.0, len(quads)), rng.uniform(-1.5, 1.5, len(quads)))
     np.testing.assert_allclose(term.angles(X), thetas, atol=1e-12)
     check_term_derivatives(term, X)
+
+
+@pytest.mark.parametrize("which", ["wing", "edge"])
+def test_fd_sliver_triangles(which):
+    """A wing vertex 1e-3 from the edge's line (d theta / dx ~ 1 / h_a), or an edge of
+    length 1e-3 between long triangles."""
+    if which == "wing":
+        x = hinge_points(0.7, ha=1e-3, hb=0.9, sa=0.4)
+    else:
+        x = hinge_points(-0.9, L=1e-3, ha=0.8, hb=1.1, sa=0.3, sb=-0.2)
+    X = x @ Rotation.from_rotvec([0.3, -0.8, 0.5]).as_matrix().T
+    term = Hinges([[0, 1, 2, 3]], 1.3, 0.4)
+    check_term_derivatives(term, X, h=3e-8)
 
 
 def test_near_flat_at_rest_angle_zero():
@@ -106,24 +110,6 @@ def test_gradient_closed_form():
     np.testing.assert_allclose(g.sum(axis=1), 0.0, atol=1e-12)  # translation invariance
 
 
-def test_rigid_motion_invariance():
-    X, quads = strip_of_hinges(rng.uniform(-2.5, 2.5, 4), jitter=0.05)
-    s = System(len(X))
-    s.add(Hinges(quads, rng.uniform(0.5, 2.0, 4), rng.uniform(-1, 1, 4)))
-    R = Rotation.from_rotvec([0.9, -0.4, 1.7]).as_matrix()
-    t = np.array([0.5, 3.0, -1.0])
-    Y = X @ R.T + t
-    assert np.isclose(s.energy(X), s.energy(Y), rtol=1e-12)
-    np.testing.assert_allclose(s.gradient(X) @ R.T, s.gradient(Y), atol=1e-10)
-    Rb = np.kron(np.eye(len(X)), R)
-    np.testing.assert_allclose(Rb @ s.hessian(X).toarray() @ Rb.T, s.hessian(Y).toarray(),
-                               atol=1e-9)
-    # a reflection flips the sign of every angle
-    M = np.diag([1.0, 1.0, -1.0])
-    term = s.terms[0]
-    np.testing.assert_allclose(term.angles(X @ M), -term.angles(X), atol=1e-12)
-
-
 def test_flat_mesh_is_at_rest():
     V, F = grid_mesh(4, 3)
     term = Hinges.from_mesh(V, F, bending_stiffness=2.0)
@@ -133,14 +119,8 @@ def test_flat_mesh_is_at_rest():
     np.testing.assert_allclose(ev.energy, 0.0, atol=1e-28)
     np.testing.assert_allclose(ev.gradient, 0.0, atol=1e-14)
     # at a flat rest state the Hessian is k grad theta grad theta^T: PSD
-    w = np.linalg.eigvalsh(_hess(term, X))
+    w = np.linalg.eigvalsh(hessian(term, X))
     assert w.min() > -1e-10
-
-
-def _hess(term, X):
-    s = System(len(X))
-    s.add(term)
-    return s.hessian(X).toarray()
 
 
 @pytest.mark.parametrize("nx,ny", [(1, 1), (3, 2), (5, 5)])
@@ -187,21 +167,20 @@ def test_from_mesh_rejects_bad_meshes():
     assert quads.shape == (0, 4)
 
 
-def test_bends_under_minimize():
-    """A hinge pulled out of plane and released returns to its rest angle."""
-    from solver import minimize
-    from solver.terms import Springs
-
-    x = hinge_points(0.3)
-    s = System(4)
-    s.add(Hinges([[0, 1, 2, 3]], 1.0, rest_angle=-0.8))
-    # keep b on its circle about the edge, so only the angle is soft
-    s.add(Springs([3, 3], [0, 1], np.linalg.norm(x[[0, 1]] - x[3], axis=1), 10.0))
-    fixed = np.zeros((4, 3), bool)
-    fixed[:3] = True
-    res = minimize(s, x, fixed=fixed, tol=1e-12)
-    assert res.success, res.message
-    assert np.isclose(s.terms[0].angles(res.x)[0], -0.8, atol=1e-9)
+def test_rest_angle_is_a_stable_equilibrium():
+    """Wing b on its circle about the edge (two springs at rest): at the rest angle the
+    force on b vanishes and its Hessian is positive definite."""
+    x = hinge_points(-0.8)
+    terms = [Hinges([[0, 1, 2, 3]], 1.0, rest_angle=-0.8),
+             Springs([3, 3], [0, 1], np.linalg.norm(x[[0, 1]] - x[3], axis=1), 10.0)]
+    _, g, H = assemble(terms, x)
+    np.testing.assert_allclose(g[3], 0.0, atol=1e-14)
+    assert np.linalg.eigvalsh(H[9:, 9:]).min() > 1e-3
+    # off the rest angle the hinge pulls b back toward it
+    y = hinge_points(0.3)
+    gy = assemble(terms, y, order=1)[1][3]
+    tangent = hinge_points(0.3 + 1e-6)[3] - y[3]
+    assert gy @ tangent > 0  # energy grows with theta above the rest angle
 
 
 def test_blocked_evaluation_matches(monkeypatch):

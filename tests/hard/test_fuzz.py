@@ -10,10 +10,9 @@ import math
 import numpy as np
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from pydantic import ValidationError
 
 import solver
-from solver.errors import SceneError
+from solver.scene.errors import SceneError
 
 angles = st.floats(-180, 180, allow_nan=False)
 
@@ -95,10 +94,8 @@ def test_random_invalid_scenes_give_an_error_with_a_path(path, value):
     node[path[-1]] = value
     try:
         solver.simulate(sc, max_vertices=20_000)
-    except ValidationError as exc:
-        assert all(e["loc"] for e in exc.errors())
     except SceneError as exc:
-        assert exc.path
+        assert all(len(d["loc"]) > 1 and d["msg"] for d in exc.to_detail())
     else:
         # some substitutions are valid (e.g. a huge but finite size): then it must run
         pass

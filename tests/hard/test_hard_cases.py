@@ -1,4 +1,4 @@
-"""Scenes chosen to break solvers: each has an expected outcome (issue 7)."""
+"""Scenes chosen to break solvers (:mod:`solver.cases`): each has an expected outcome."""
 
 import math
 import time
@@ -7,10 +7,9 @@ import numpy as np
 import pytest
 
 import solver
-from solver.errors import SceneError
-from solver.meshing import estimate_vertices
-from tests.hard import cases
-from tests.reference import timoshenko_curvature
+from solver import cases
+from solver.geometry.meshing import estimate_vertices
+from solver.scene.errors import SceneError
 
 
 def run(scene, **kw):
@@ -23,44 +22,40 @@ def run(scene, **kw):
     return r
 
 
-def finite_strain_bilayer(eps, t):
-    """Equal-ply bilayer at finite shrinkage: k t / eps ~ 1.5 / (1 - eps / 2) (issue 4)."""
-    return 1.5 * eps / t / (1 - eps / 2)
-
-
 @pytest.mark.slow
 def test_thin_laminate_rolls_up_several_turns():
     r = run(cases.thin_rollup())
     assert r.status == "converged", r.message
-    ref = finite_strain_bilayer(0.05, 0.01)
+    ref = cases.bilayer_finite_strain_estimate(0.05) * 0.05 / 0.01
     assert r.summary.k1 == pytest.approx(ref, rel=0.08)  # mesh size 0.04: h k = 0.3
     turns = r.summary.k1 * 10.0 / (2 * math.pi)
     assert turns > 10
 
 
 def test_shrinkage_30_percent():
-    r = run(cases.shrink30())
+    r = run(cases.shrinkage_30pct())
     assert r.status == "converged", r.message
-    assert r.summary.k1 == pytest.approx(finite_strain_bilayer(0.30, 0.4), rel=0.03)
+    ref = cases.bilayer_finite_strain_estimate(0.30) * 0.30 / 0.4
+    assert r.summary.k1 == pytest.approx(ref, rel=0.03)
 
 
 def test_stiffness_contrast_1e6():
-    r = run(cases.contrast_1e6())
+    r = run(cases.stiffness_contrast_1e6())
     assert r.status == "converged", r.message
-    ref = timoshenko_curvature(0.01, 0.1, 0.1, 3500.0e6, 3500.0)
+    ref = cases.timoshenko_curvature(0.01, 0.1, 0.1, 3500.0e6, 3500.0)
     assert r.summary.k1 == pytest.approx(ref, rel=0.03)
 
 
 @pytest.mark.parametrize("name", ["six_plies", "checkerboard_0_90", "needle_notch"])
 def test_converges_stably(name):
-    r = run(cases.CASES[name]())
+    r = run(cases.HARD_CASES[name]())
     assert r.status == "converged", r.message
     assert "stable" in r.message
 
 
 def test_units_mm_and_m_agree_in_proportion():
-    a = run(cases.units("mm"))
-    b = run(cases.units("m"))
+    a = run(cases.units_ribbon("mm"))
+    b = run(cases.units_ribbon("m"))
     assert a.status == b.status == "converged"
     # curvature is 1/length: k[1/mm] = k[1/m] / 1000
     assert a.summary.k1 * 1000.0 == pytest.approx(b.summary.k1, rel=1e-6)
@@ -69,8 +64,8 @@ def test_units_mm_and_m_agree_in_proportion():
 
 
 def test_symmetric_bifurcation_is_deterministic():
-    a = run(cases.bifurcation())
-    b = run(cases.bifurcation())
+    a = run(cases.bifurcation_0_90())
+    b = run(cases.bifurcation_0_90())
     assert a.status == "converged", a.message
     da, db = a.to_dict(), b.to_dict()
     assert da["mesh"]["vertices"] == db["mesh"]["vertices"]  # bitwise
@@ -80,7 +75,7 @@ def test_symmetric_bifurcation_is_deterministic():
 
 
 def test_all_passive_comes_back_flat_at_once():
-    r = run(cases.passive())
+    r = run(cases.all_passive())
     assert r.status == "converged", r.message
     assert r.iterations <= 1
     z = np.asarray(r.to_dict()["mesh"]["vertices"])[:, 2]

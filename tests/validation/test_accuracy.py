@@ -1,45 +1,31 @@
-"""Accuracy targets of the laminate model against theory (issue 3).
+"""Accuracy targets of the laminate model against theory.
 
 Each test runs full ``solver.simulate`` scenes and compares the interior medians
-(``result.summary``) with the reference formulas in :mod:`tests.reference`.
+(``result.summary``) with the reference formulas in :mod:`solver.cases`.
 """
 
 import numpy as np
 import pytest
 
 import solver
-from tests.reference import (
+from solver.cases import (
+    RESIN,
     angle_diff,
+    bilayer_ribbon,
     clt_free_curvature,
+    clt_small_plate,
+    isotropic,
+    pixel_fibers,
     principal_curvatures_2d,
+    reference_plies,
     timoshenko_curvature,
 )
-
-RESIN = {"E1": 3500.0, "E2": 3500.0, "G12": 3500.0 / 2.6, "nu12": 0.3, "density": 1200.0}
-
-
-def ribbon(t, eps, *, E_bot=None, E_top=None, h_bot=None, fibers=None, preset="default"):
-    h_bot = t / 2 if h_bot is None else h_bot
-    mat_b = RESIN if E_bot is None else {**RESIN, "E1": E_bot, "E2": E_bot, "G12": E_bot / 2.6}
-    mat_t = RESIN if E_top is None else {**RESIN, "E1": E_top, "E2": E_top, "G12": E_top / 2.6}
-    return {
-        "units": "cm",
-        "surface": {"kind": "ribbon", "length": 10, "width": 4},
-        "plies": [
-            {"thickness": h_bot, "material": mat_b,
-             "fibers": fibers[0] if fibers else {"kind": "uniform", "angle": 0}, "shrinkage": 0.0},
-            {"thickness": t - h_bot, "material": mat_t,
-             "fibers": fibers[1] if fibers else {"kind": "uniform", "angle": 90},
-             "shrinkage": {"transverse": eps, "fiber": 0.0}},
-        ],
-        "mesh": {"preset": preset},
-    }
 
 
 @pytest.mark.parametrize("t", [0.1, 0.4, 1.0])
 def test_timoshenko_equal_isotropic_plies(t):
     """Setup 1 with an isotropic-stiffness material: k1 = 1.5 eps / t within 2 %."""
-    r = solver.simulate(ribbon(t, 0.01))
+    r = solver.simulate(bilayer_ribbon(thickness=t, shrinkage=0.01))
     assert r.status == "converged", r.message
     ref = 1.5 * 0.01 / t
     assert r.summary.k1 == pytest.approx(ref, rel=0.02)
@@ -50,13 +36,11 @@ def test_timoshenko_equal_isotropic_plies(t):
 @pytest.mark.parametrize("h_bot,E_bot", [(0.1, 7000.0), (0.25, 1000.0)])
 def test_timoshenko_unequal_thickness_and_moduli(h_bot, E_bot):
     t, eps = 0.4, 0.01
-    r = solver.simulate(ribbon(t, eps, E_bot=E_bot, h_bot=h_bot))
+    r = solver.simulate(bilayer_ribbon(thickness=t, shrinkage=eps, bottom=isotropic(E_bot),
+                                       h_bottom=h_bot))
     assert r.status == "converged", r.message
     ref = timoshenko_curvature(eps, h_bot, t - h_bot, E_bot, RESIN["E1"])
     assert r.summary.k1 == pytest.approx(ref, rel=0.03)
-
-
-CARBON = {"E1": 140000.0, "E2": 10000.0, "G12": 5000.0, "nu12": 0.3, "density": 1600.0}
 
 
 @pytest.mark.parametrize("angles", [(0.0, 30.0), (-20.0, 50.0, 10.0), (15.0, 105.0)])
@@ -64,16 +48,10 @@ def test_small_deflection_orthotropic_plies_match_clt(angles):
     """Free small-deflection plate (L^2 k / t << 1): the panel takes CLT's free curvature.
     Principal curvatures within 5 % of the larger CLT value, direction within 3 deg."""
     eps, h, L = 1e-4, 0.1, 4.0
-    plies = [{"thickness": h, "material": CARBON, "fibers": {"kind": "uniform", "angle": a},
-              "shrinkage": {"transverse": eps * (1 + 0.5 * i), "fiber": 0.0}}
-             for i, a in enumerate(angles)]
-    scene = {"surface": {"kind": "plate", "length": L, "width": L}, "plies": plies,
-             "mesh": {"preset": "default"}}
+    scene = clt_small_plate(angles=angles, shrinkage=eps, ply_thickness=h, side=L)
     r = solver.simulate(scene)
     assert r.status == "converged", r.message
-    ref_plies = [dict(CARBON, theta=a, h=h, e1=0.0,
-                      e2=((1 - eps * (1 + 0.5 * i)) ** 2 - 1) / 2) for i, a in enumerate(angles)]
-    k1, k2, ang = principal_curvatures_2d(clt_free_curvature(ref_plies))
+    k1, k2, ang = principal_curvatures_2d(clt_free_curvature(reference_plies(scene["plies"])))
     big = max(abs(k1), abs(k2))
     assert L * L * big / (h * len(angles)) < 0.1  # really small deflection
     assert abs(r.summary.k1 - k1) < 0.05 * big
@@ -83,10 +61,8 @@ def test_small_deflection_orthotropic_plies_match_clt(angles):
 
 def test_pixelized_equals_uniform():
     """The paper's second setup: a pixel matrix of identical angles = the uniform input."""
-    pix = [{"kind": "pixels", "angles": [[0.0] * 10] * 4},
-           {"kind": "pixels", "angles": [[90.0] * 10] * 4}]
-    a = solver.simulate(ribbon(0.2, 0.01))
-    b = solver.simulate(ribbon(0.2, 0.01, fibers=pix))
+    a = solver.simulate(bilayer_ribbon(thickness=0.2, shrinkage=0.01))
+    b = solver.simulate(bilayer_ribbon(thickness=0.2, shrinkage=0.01, fibers=pixel_fibers()))
     assert b.status == "converged", b.message
     assert b.summary.k1 == pytest.approx(a.summary.k1, rel=0.01)
 

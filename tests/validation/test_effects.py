@@ -1,13 +1,14 @@
-"""Effects on demand (issue 7): only what a scene names is assembled, and each effect
+"""Effects on demand: only what a scene names is assembled, and each effect
 changes the answer as theory says."""
 
 import numpy as np
 import pytest
 
 import solver
-from solver.errors import SceneError
+from solver.cases import isotropic
+from solver.scene.errors import SceneError
 
-NU0 = {"E1": 3500.0, "E2": 3500.0, "G12": 1750.0, "nu12": 0.0, "density": 1200.0}
+NU0 = isotropic(3500.0, nu=0.0)
 
 
 def strip(effects=None, shrink=0.0, mesh=None, material=NU0, alpha_top=0.0):
@@ -107,9 +108,7 @@ def test_gravity_without_support_is_a_scene_error():
     assert err.value.path == ("effects", "gravity")
 
 
-def test_unknown_effect_is_a_validation_error():
-    from pydantic import ValidationError
-
-    with pytest.raises(ValidationError) as err:
+def test_unknown_effect_is_a_scene_error():
+    with pytest.raises(SceneError) as err:
         solver.simulate(strip({"magnetism": {"B": 1}}))
-    assert err.value.errors()[0]["loc"][:2] == ("effects", "magnetism")
+    assert err.value.path[:2] == ("effects", "magnetism")

@@ -1,7 +1,7 @@
-"""``scene.mesh.estimate_error``: the Richardson estimate against known errors (issue 4).
+"""``scene.mesh.estimate_error``: the Richardson estimate against known errors.
 
 The true error is known on the bilayer ribbon (finite-strain Timoshenko,
-:func:`tests.reference.bilayer_finite_strain`). Measured (bench/accuracy_vs_time.py,
+:func:`solver.cases.bilayer_finite_strain`). Measured (bench/accuracy_vs_time.py,
 docs/validation.md): estimate / true error = 0.94-1.07 at h/sqrt(A) = 1/24..1/96 at 1 %
 shrinkage, 0.97-1.06 on the 10 %-shrinkage rolled ribbon. Asserted: within 0.6-1.6x.
 """
@@ -9,8 +9,7 @@ shrinkage, 0.97-1.06 on the 10 %-shrinkage rolled ribbon. Asserted: within 0.6-1
 import pytest
 
 import solver
-from tests.reference import bilayer_finite_strain
-from tests.validation.test_accuracy import ribbon
+from solver.cases import bilayer_finite_strain, bilayer_ribbon
 
 
 def true_error(r, eps, t):
@@ -22,7 +21,7 @@ def true_error(r, eps, t):
                                         (0.1, "preview"), (0.1, "default")])
 def test_estimate_tracks_the_known_error(eps, preset):
     t = 0.2
-    sc = ribbon(t, eps, preset=preset)
+    sc = bilayer_ribbon(thickness=t, shrinkage=eps, mesh=preset)
     sc["mesh"]["estimate_error"] = True
     r = solver.simulate(sc)
     assert r.status == "converged", r.message
@@ -38,13 +37,13 @@ def test_estimate_tracks_the_known_error(eps, preset):
 
 
 def test_no_estimate_unless_asked():
-    r = solver.simulate(ribbon(0.2, 0.01, preset="preview"))
+    r = solver.simulate(bilayer_ribbon(thickness=0.2, shrinkage=0.01, mesh="preview"))
     assert r.error_estimate is None
     assert "error_estimate" in r.to_dict()  # present in the wire format, as null
 
 
 def test_too_coarse_companion_is_flagged_unreliable():
-    sc = ribbon(0.2, 0.01)
+    sc = bilayer_ribbon(thickness=0.2, shrinkage=0.01)
     sc["mesh"] = {"size": 2.0, "estimate_error": True}
     r = solver.simulate(sc)
     est = r.error_estimate

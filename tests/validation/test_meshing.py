@@ -11,16 +11,13 @@ import shapely
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from solver import meshing
-from solver.materials import PRESETS
-from solver.meshing import (
-    PRESET_FRACTIONS,
-    build_mesh,
-    estimate_vertices,
-    ply_fields,
-    target_size,
-)
-from solver.scene import parse_scene, pixel_border_lines
+from solver.geometry import meshing
+from solver.geometry.arrangement import pixel_border_lines
+from solver.geometry.meshing import PRESET_FRACTIONS, build_mesh, estimate_vertices, target_size
+from solver.laminate.fields import ply_fields
+from solver.laminate.materials import PRESETS
+from solver.scene.checks import parse_scene
+from solver.scene.errors import SceneError
 
 UNIFORM = {"thickness": 0.2, "material": "carbon_epoxy", "fibers": {"kind": "uniform", "angle": 0}}
 
@@ -143,7 +140,7 @@ def check_lines_covered(mesh, lines, panel):
 
 
 def polygon_of(s):
-    from solver.scene import panel_polygon
+    from solver.geometry.panel import panel_polygon
 
     return panel_polygon(s)
 
@@ -259,7 +256,7 @@ def test_cutters_and_pixel_borders_are_mesh_edges(pattern):
     m = build_mesh(s)
     panel = polygon_of(s)
     check_mesh(m, panel)
-    from solver.scene import cutter_lines
+    from solver.geometry.arrangement import cutter_lines
 
     check_lines_covered(m, cutter_lines(s.plies[1].fibers, panel), panel)
     check_lines_covered(m, pixel_border_lines(s.plies[0].fibers, panel), panel)
@@ -502,7 +499,7 @@ def test_mesh_limit_also_holds_after_meshing():
     ply = regions_ply([[[-6, -5 + 1e-3], [6, -5 + 1e-3]]])
     s = scene(plate(), [ply], preset="preview")
     assert estimate_vertices(s) < 1000
-    from solver.errors import SceneError
+    from solver.scene.errors import SceneError
 
     with pytest.raises(SceneError) as info:
         build_mesh(s, max_vertices=2000)
@@ -542,3 +539,36 @@ def test_degenerate_drawings_do_not_crash_the_mesher(boundary, pattern):
     with np.errstate(all="ignore"):
         check_mesh(m, polygon_of(s))
     assert m.n_vertices <= 2 * estimate_vertices(s)
+
+
+EXTREME_SIZES = [1e-6, 1e-3, 1.0, 1e200, 1e307, 5e307, 1e308, 1.7e308]
+
+
+@pytest.mark.parametrize("kind", ["plate", "ribbon"])
+@pytest.mark.parametrize("length", EXTREME_SIZES)
+@pytest.mark.parametrize("width", [1e-3, 1.0, 1.7e308])
+def test_vertex_estimate_is_total_on_extreme_sizes(kind, length, width):
+    """Every parsed scene gets a count (GEOS fails on rectangles near 1e308: the estimate
+    must still answer, with a number over any limit)."""
+    sc = {"surface": {"kind": kind, "length": length, "width": width},
+          "plies": [dict(UNIFORM, thickness=1e-7)], "mesh": {"preset": "preview"}}
+    try:
+        parsed = parse_scene(sc)
+    except SceneError:
+        return
+    n = meshing.estimate_vertices(parsed)
+    assert isinstance(n, int) and 3 <= n <= meshing.UNCOUNTABLE
+    if max(length, width) / min(length, width) > 1e12:
+        assert n > 1_000_000
+
+
+@pytest.mark.parametrize("scale", [1e300, 1e307, 1.7e308])
+def test_vertex_estimate_is_total_on_huge_freeform_outlines(scale):
+    ring = [[0.0, 0.0], [scale, 0.0], [scale, 0.5 * scale], [0.1 * scale, scale]]
+    sc = {"surface": {"kind": "freeform", "boundary": ring},
+          "plies": [dict(UNIFORM, thickness=1.0)], "mesh": {"size": 1.0}}
+    try:
+        parsed = parse_scene(sc)
+    except SceneError:
+        return
+    assert meshing.estimate_vertices(parsed) == meshing.UNCOUNTABLE

@@ -14,10 +14,11 @@ import math
 import pytest
 from pydantic import ValidationError
 
-from solver import meshing
-from solver.errors import SceneError, format_path, validation_detail
-from solver.materials import PRESETS
-from solver.scene import Scene, parse_scene, validate_geometry
+from solver.geometry import meshing
+from solver.laminate.materials import PRESETS
+from solver.scene.checks import parse_scene, validate_geometry
+from solver.scene.errors import SceneError, format_path, validation_detail
+from solver.scene.schema import Scene
 
 BASE = {
     "version": 1,
@@ -56,8 +57,6 @@ def errors_of(data) -> list[dict]:
     """The FastAPI-shaped error list for ``data`` (schema, then geometry)."""
     try:
         parse_scene(data)
-    except ValidationError as exc:
-        return validation_detail(exc)
     except SceneError as exc:
         return exc.to_detail()
     raise AssertionError("scene was accepted")
@@ -270,7 +269,7 @@ def test_validation_detail_accepts_fastapi_errors():
         Scene.model_validate(scene_with(plies__1__thickness=-1))
     except ValidationError as exc:
         raw = [dict(e, loc=("body", *e["loc"])) for e in exc.errors()]
-    detail = validation_detail(raw)
+    detail = validation_detail(raw, Scene)
     assert detail[0]["loc"] == ["body", "plies", 1, "thickness"]
     assert detail[0]["msg"] == "plies[1].thickness must be greater than 0."
 
@@ -431,7 +430,7 @@ def test_too_many_vertices_is_caught_before_meshing(monkeypatch):
         raise AssertionError("meshing started")
 
     monkeypatch.setattr(meshing.triangle, "triangulate", no_meshing)
-    monkeypatch.setattr(meshing, "polygon_faces", no_meshing)
+    monkeypatch.setattr(meshing, "arrangement", no_meshing)
     data = scene_with(mesh={"size": 1e-4})  # ~1e10 vertices
     scene = parse_scene(data)
     with pytest.raises(SceneError) as info:
@@ -505,15 +504,12 @@ def test_any_value_anywhere_gives_a_clean_error_or_a_scene(path, value):
     target[path[-1]] = value
     try:
         s = parse_scene(data)
-    except ValidationError as exc:
-        detail = validation_detail(exc)
+    except SceneError as exc:
+        detail = exc.to_detail()
         assert detail
         for d in detail:
             assert d["loc"][0] == "body" and isinstance(d["msg"], str) and d["msg"].endswith(".")
         json.dumps(detail)
-        return
-    except SceneError as exc:
-        json.dumps(exc.to_detail())
         return
     try:
         meshing.build_mesh(s, max_vertices=5_000)

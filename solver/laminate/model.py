@@ -17,10 +17,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..core.system import System
+from ..terms.shell import Shell
+from ..terms.springs import Springs
 from .clt import Laminate
-from .system import System
-from .terms.shell import Shell
-from .terms.springs import Springs
 
 
 @dataclass

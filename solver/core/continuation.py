@@ -1,7 +1,8 @@
-"""Load stepping: when plain Newton stalls, ramp the eigenstrain and follow the path.
+"""Load stepping: when plain Newton stalls, ramp the load and follow the path.
 
-The eigenstrain load is scaled by lam in (0, 1] (:meth:`Shell.set_load`); each step
-is solved by Newton from the previous step's equilibrium. Step control is adaptive: a
+Generic: the caller's ``set_load(lam)`` scales whatever drives the system (for a
+laminate, the eigenstrain: :meth:`solver.terms.Shell.set_load`) by lam in (0, 1]; each
+step is solved by Newton from the previous step's equilibrium. Step control is adaptive: a
 step that converges grows the next increment by 1.5x; one that fails is retried at
 half the increment, down to 1/1024. The user tunes nothing; the result's message says
 how many load steps were needed.
@@ -13,18 +14,21 @@ from dataclasses import replace
 
 import numpy as np
 
-from .newton import MinimizeResult, minimize
+from .minimize import MinimizeResult, minimize
 
 
-def solve(system, shell, X0, *, tol, max_iter, callback=None, force_scale=None, fixed=None,
+def solve(system, X0, *, set_load, tol, max_iter, callback=None, force_scale=None, fixed=None,
           linear_solver="auto", start_for_load=None, enabled=True) -> tuple[MinimizeResult, dict]:
     """Newton from ``X0``; if that fails (not cancelled), continuation in the load.
+
+    ``set_load(lam)`` sets the load factor; ``start_for_load(lam)``, if given, is the start
+    shape (N, 3) for the first load step at ``lam`` (default: ``X0``).
 
     Returns the result (the full-load one when continuation succeeds) and a dict with
     ``load_steps`` (0 when plain Newton sufficed), ``plain_status`` and ``load``.
     """
     kw = dict(callback=callback, force_scale=force_scale, fixed=fixed, linear_solver=linear_solver)
-    shell.set_load(1.0)
+    set_load(1.0)
     # Plain Newton gets at most 60 iterations when continuation is on: a solve that has
     # not converged by then is better continued in load steps than ground on.
     plain = minimize(system, X0, tol=tol, max_iter=min(max_iter, 60) if enabled else max_iter,
@@ -40,7 +44,7 @@ def solve(system, shell, X0, *, tol, max_iter, callback=None, force_scale=None, 
     steps, last = 0, plain
     while lam < 1.0 and steps < 64:
         target = min(1.0, lam + inc)
-        shell.set_load(target)
+        set_load(target)
         start = X if start_for_load is None or lam > 0 else start_for_load(target)
         r = minimize(system, start, tol=tol, max_iter=max(40, max_iter // 4), **kw)
         steps += 1
@@ -57,7 +61,7 @@ def solve(system, shell, X0, *, tol, max_iter, callback=None, force_scale=None, 
             inc *= 0.5
             if inc < 1.0 / 1024:
                 break
-    shell.set_load(1.0)
+    set_load(1.0)
     info.update(load_steps=steps, load=lam)
     if lam >= 1.0 and last.success:
         msg = (f"{last.message}; plain Newton {plain.status} ({plain.message.split(';')[0]}), "

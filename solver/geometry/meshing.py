@@ -48,7 +48,7 @@ The same scene always gives the same mesh (Triangle and shapely are deterministi
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 import shapely
@@ -56,29 +56,19 @@ import triangle
 from scipy.spatial import cKDTree
 from shapely.geometry import LineString, Polygon
 
-from .errors import SceneError
-from .materials import FIELDS as MATERIAL_FIELDS
-from .materials import Material, resolve_material
-from .scene import (
-    Scene,
-    ShrinkageSplit,
-    cutter_lines,
-    panel_polygon,
-    parse_scene,
-    pixel_border_lines,
-    polygon_faces,
-)
+from ..scene.checks import parse_scene
+from ..scene.errors import SceneError
+from ..scene.schema import Scene
+from .arrangement import arrangement, cutter_lines
+from .panel import panel_polygon
 
 __all__ = [
     "MIN_ANGLE",
     "MIN_ELEMENTS_ACROSS",
     "PRESET_FRACTIONS",
     "PanelMesh",
-    "PlyFields",
-    "arrangement",
     "build_mesh",
     "estimate_vertices",
-    "ply_fields",
     "target_size",
 ]
 
@@ -103,6 +93,8 @@ SIMPLIFY = 0.005
 #: exact otherwise.
 FEATURE_TOL = 1e-9
 SNAP_GRID = 1e-8
+#: The vertex estimate of a panel too large to count (over any limit).
+UNCOUNTABLE = 10**18
 #: Jitter of the lattice used by "random" meshes with a seed > 0, as a fraction of h.
 JITTER = 0.25
 
@@ -170,7 +162,9 @@ def _diagonal(panel: Polygon) -> float:
 def _target_size(scene: Scene, panel: Polygon) -> float:
     if scene.mesh.size is not None:  # as given (a size beyond the panel's is the panel's)
         return min(float(scene.mesh.size), _diagonal(panel))
-    h = PRESET_FRACTIONS[scene.mesh.preset] * math.sqrt(panel.area)
+    preset = scene.mesh.preset
+    assert preset is not None  # MeshSpec sets the default preset when no size is given
+    h = PRESET_FRACTIONS[preset] * math.sqrt(panel.area)
     w = narrowest_width(panel)
     if w > 0:
         h = min(h, w / MIN_ELEMENTS_ACROSS)
@@ -207,17 +201,20 @@ def estimate_vertices(scene) -> int:
 
     Area term 2 A / (sqrt(3) h^2) (an equilateral mesh of edge h), plus the vertices on the
     outline, on cutters and on pixel borders (about one per h of their length); where pixels
-    are smaller than h, at least one vertex per pixel-border grid node. Sizes so extreme
-    that the arithmetic overflows count as 10^18 (over any limit).
+    are smaller than h, at least one vertex per pixel-border grid node.
+
+    Total: it never raises for a parsed scene. Sizes so extreme that the arithmetic fails
+    (float overflow, or GEOS refusing coordinates near 1e308) count as :data:`UNCOUNTABLE`
+    vertices, over any limit.
     """
+    scene = _as_scene(scene)
     try:
         return _estimate_vertices(scene)
-    except (ZeroDivisionError, OverflowError):
-        return 10**18
+    except Exception:  # shapely.errors.GEOSException, OverflowError, ZeroDivisionError, ...
+        return UNCOUNTABLE
 
 
-def _estimate_vertices(scene) -> int:
-    scene = _as_scene(scene)
+def _estimate_vertices(scene: Scene) -> int:
     panel = panel_polygon(scene)
     h = _target_size(scene, panel)
     with np.errstate(all="ignore"):
@@ -238,29 +235,7 @@ def _estimate_vertices(scene) -> int:
             if cell < h:
                 n_nodes += fill * nodes
     n = max(n_area + n_line, n_nodes + n_line) + 3
-    return int(math.ceil(n)) if math.isfinite(n) and n < 1e18 else 10**18
-
-
-# -- arrangement -------------------------------------------------------------------------------
-
-
-def arrangement(scene, simplify: float = 0.0, grid: float = 0.0) -> tuple[Polygon, list[Polygon]]:
-    """The panel polygon and the faces of the arrangement of every ply's region boundaries.
-
-    ``simplify``: tolerance for thinning densely sampled curves
-    (see :func:`solver.scene.polygon_faces`); 0 keeps every point. ``grid``: snap-rounding
-    precision (0: exact floating-point noding).
-    """
-    scene = _as_scene(scene)
-    panel = panel_polygon(scene)
-    lines: list[LineString] = []
-    for ply in scene.plies:
-        fib = ply.fibers
-        if fib.kind == "regions":
-            lines += [ln for ln in cutter_lines(fib, panel) if ln is not None]
-        elif fib.kind == "pixels":
-            lines += pixel_border_lines(fib, panel)
-    return panel, polygon_faces(panel, lines, simplify=simplify, grid=grid)
+    return int(math.ceil(n)) if math.isfinite(n) and n < UNCOUNTABLE else UNCOUNTABLE
 
 
 def _pslg(faces: list[Polygon]):
@@ -288,12 +263,12 @@ def _has_tiny_features(verts: np.ndarray, segs: np.ndarray, tol: float) -> bool:
     return bool((~own).any())
 
 
-def _subdivide(verts: np.ndarray, segs: np.ndarray, h: float):
+def _subdivide(verts: np.ndarray, segs: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
     """Split segments longer than h into equal pieces no longer than h."""
-    verts = [verts]
-    n = len(verts[0])
+    parts = [verts]
+    n = len(verts)
     out = []
-    p, q = verts[0][segs[:, 0]], verts[0][segs[:, 1]]
+    p, q = verts[segs[:, 0]], verts[segs[:, 1]]
     k = np.maximum(1, np.ceil(np.hypot(*(q - p).T) / h * (1.0 - 1e-9)).astype(int))
     for (i, j), a, b, m in zip(segs, p, q, k, strict=True):
         if m == 1:
@@ -303,10 +278,10 @@ def _subdivide(verts: np.ndarray, segs: np.ndarray, h: float):
         pts = a + t * (b - a)
         ids = list(range(n, n + m - 1))
         n += m - 1
-        verts.append(pts)
+        parts.append(pts)
         chain = [i, *ids, j]
         out.extend(zip(chain[:-1], chain[1:], strict=True))
-    return np.concatenate(verts), np.asarray(out, dtype=np.int64)
+    return np.concatenate(parts), np.asarray(out, dtype=np.int64)
 
 
 def _lattice(panel: Polygon, h: float, rng: np.random.Generator | None) -> np.ndarray:
@@ -523,155 +498,3 @@ def build_mesh(scene, *, max_vertices: int = 200_000, extra_points=None,
         boundary_edges=boundary,
         size=h,
     )
-
-
-# -- per-ply fields ----------------------------------------------------------------------------
-
-
-@dataclass
-class PlyFields:
-    """Per ply p (bottom first) and mesh face f: arrays of shape (P, m).
-
-    ``angle`` is the fiber angle in degrees (counter-clockwise from +x; NaN for an isotropic
-    ply, i.e. fibers of kind "isotropic"); ``isotropic`` marks those plies. ``shrink_transverse``
-    and ``shrink_fiber`` are the eigenstrain magnitudes across and along the fiber (positive
-    shrinks); for an isotropic ply both equal its scalar shrinkage. ``thickness`` (scene units)
-    and the material constants (MPa, kg/m^3, 1/K; see :class:`solver.materials.Material`)
-    include region-label overrides.
-    """
-
-    angle: np.ndarray
-    thickness: np.ndarray
-    shrink_transverse: np.ndarray
-    shrink_fiber: np.ndarray
-    isotropic: np.ndarray
-    E1: np.ndarray
-    E2: np.ndarray
-    G12: np.ndarray
-    nu12: np.ndarray
-    density: np.ndarray
-    alpha1: np.ndarray
-    alpha2: np.ndarray
-    materials: list = field(default_factory=list)  # per ply: the ply's own Material
-
-    @property
-    def n_plies(self) -> int:
-        return int(self.angle.shape[0])
-
-    @property
-    def n_faces(self) -> int:
-        return int(self.angle.shape[1])
-
-    def Q(self) -> np.ndarray:
-        """(P, m, 3, 3) reduced stiffness in each ply's material frame (see ``Material.Q``)."""
-        nu21 = self.nu12 * self.E2 / self.E1
-        d = 1.0 - self.nu12 * nu21
-        Q = np.zeros((*self.E1.shape, 3, 3))
-        Q[..., 0, 0] = self.E1 / d
-        Q[..., 1, 1] = self.E2 / d
-        Q[..., 0, 1] = Q[..., 1, 0] = self.nu12 * self.E2 / d
-        Q[..., 2, 2] = self.G12
-        return Q
-
-    def Qbar(self) -> np.ndarray:
-        """(P, m, 3, 3) reduced stiffness in the panel's (x, y) frame, engineering shear.
-
-        ``Qbar = T^T Q T`` where T maps panel strains [exx, eyy, gxy] to material strains for
-        a fiber at ``angle`` (isotropic plies: angle 0, which makes no difference).
-        """
-        th = np.deg2rad(np.nan_to_num(self.angle, nan=0.0))
-        c, s = np.cos(th), np.sin(th)
-        T = np.zeros((*th.shape, 3, 3))
-        T[..., 0, 0], T[..., 0, 1], T[..., 0, 2] = c * c, s * s, c * s
-        T[..., 1, 0], T[..., 1, 1], T[..., 1, 2] = s * s, c * c, -c * s
-        T[..., 2, 0], T[..., 2, 1], T[..., 2, 2] = -2 * c * s, 2 * c * s, c * c - s * s
-        return np.einsum("...ki,...kl,...lj->...ij", T, self.Q(), T)
-
-
-def _shrinkage(ply) -> tuple[float, float]:
-    s = ply.shrinkage
-    if isinstance(s, ShrinkageSplit):
-        return float(s.transverse), float(s.fiber)
-    s = float(s)
-    return (s, s) if ply.fibers.kind == "isotropic" else (s, 0.0)
-
-
-def _region_to_ply_face(regions: list[Polygon], ply_faces: list[Polygon]) -> np.ndarray:
-    """For each arrangement face, the index of the ply face that contains it (-1 if none)."""
-    out = np.full(len(regions), -1, dtype=np.int64)
-    if not regions or not ply_faces:
-        return out
-    pts = shapely.point_on_surface(np.array(regions, dtype=object))
-    tree = shapely.STRtree(ply_faces)
-    a, b = tree.query(pts, predicate="within")
-    out[a[::-1]] = b[::-1]  # first hit wins
-    missing = np.flatnonzero(out < 0)
-    if len(missing):  # numerically on a boundary: take the nearest face
-        out[missing] = tree.query_nearest(pts[missing], all_matches=False)[1]
-    return out
-
-
-def ply_fields(scene, mesh: PanelMesh) -> PlyFields:
-    """Fiber angle, thickness, shrinkage and material constants per ply and mesh face.
-
-    Uniform fibers: the angle everywhere. Pixels: the angle of the pixel holding the
-    triangle's centroid. Regions: the angle of the label in the triangle's region of that
-    ply, else ``default_angle``; a label's ``thickness`` and ``material`` override the ply's
-    in its region.
-    """
-    scene = _as_scene(scene)
-    panel = panel_polygon(scene)
-    P, m = len(scene.plies), mesh.n_faces
-    names = ("angle", "thickness", "shrink_transverse", "shrink_fiber", *MATERIAL_FIELDS)
-    arr = {k: np.empty((P, m)) for k in names}
-    iso = np.zeros((P, m), dtype=bool)
-    mats = []
-    cent = mesh.centroids()
-    for p, ply in enumerate(scene.plies):
-        mat: Material = resolve_material(ply.material)
-        mats.append(mat)
-        st, sf = _shrinkage(ply)
-        arr["shrink_transverse"][p] = st
-        arr["shrink_fiber"][p] = sf
-        arr["thickness"][p] = ply.thickness
-        for k in MATERIAL_FIELDS:
-            arr[k][p] = getattr(mat, k)
-        fib = ply.fibers
-        if fib.kind == "uniform":
-            arr["angle"][p] = fib.angle
-        elif fib.kind == "isotropic":
-            arr["angle"][p] = np.nan
-            iso[p] = True
-        elif fib.kind == "pixels":
-            a = np.asarray(fib.angles, dtype=float)
-            R, C = a.shape
-            minx, miny, maxx, maxy = panel.bounds
-            col = np.floor((cent[:, 0] - minx) / ((maxx - minx) / C)).astype(np.int64)
-            row = np.floor((cent[:, 1] - miny) / ((maxy - miny) / R)).astype(np.int64)
-            arr["angle"][p] = a[np.clip(row, 0, R - 1), np.clip(col, 0, C - 1)]
-        elif fib.kind == "regions":
-            faces = polygon_faces(panel, [ln for ln in cutter_lines(fib, panel) if ln is not None])
-            n_pf = len(faces)
-            # per ply face: angle, thickness and material constants
-            f_angle = np.full(n_pf, float(fib.default_angle))
-            f_thick = np.full(n_pf, float(ply.thickness))
-            f_mat = {k: np.full(n_pf, float(getattr(mat, k))) for k in MATERIAL_FIELDS}
-            if fib.regions and n_pf:
-                pts = shapely.points(np.asarray([lab.point for lab in fib.regions], dtype=float))
-                a_, b_ = shapely.STRtree(faces).query(pts, predicate="within")
-                for k_lab, i_face in zip(a_, b_, strict=True):
-                    lab = fib.regions[k_lab]
-                    f_angle[i_face] = lab.angle
-                    if lab.thickness is not None:
-                        f_thick[i_face] = lab.thickness
-                    if lab.material is not None:
-                        lm = resolve_material(lab.material)
-                        for k in MATERIAL_FIELDS:
-                            f_mat[k][i_face] = getattr(lm, k)
-            r2f = _region_to_ply_face(mesh.regions, faces)
-            face_of_tri = r2f[mesh.face_region]
-            arr["angle"][p] = f_angle[face_of_tri]
-            arr["thickness"][p] = f_thick[face_of_tri]
-            for k in MATERIAL_FIELDS:
-                arr[k][p] = f_mat[k][face_of_tri]
-    return PlyFields(isotropic=iso, materials=mats, **arr)

@@ -16,6 +16,7 @@ Backends, chosen by measurement (see ``bench/solver_scaling.py``):
 from __future__ import annotations
 
 import warnings
+from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
@@ -53,7 +54,7 @@ class Factorizer:
         if backend == "cholmod" and not HAVE_CHOLMOD:
             raise ValueError("backend 'cholmod' requested but scikit-sparse is not installed")
         self.backend = backend
-        self._symbolic = None
+        self._symbolic: Any = None  # CHOLMOD symbolic factor, analyzed on first use
         self.n_factorizations = 0
 
     def factor(self, A: sp.spmatrix):
@@ -99,8 +100,7 @@ class Factorizer:
 
 def _as_csc_symmetric(A):
     """CSC form of a symmetric matrix. A CSR matrix's transpose is a CSC view of the same
-    arrays, and for symmetric A it is A: no conversion (which took 0.06 s per factorization
-    at 120k DOFs, measured)."""
+    arrays, and for symmetric A it is A: no conversion, no copy per factorization."""
     if sp.issparse(A) and A.format == "csr":
         return A.T
     return sp.csc_matrix(A)

@@ -7,9 +7,10 @@ Two kinds of bad input reach the solver:
 - geometric errors (a bow-tie outline, a label point outside the panel, a cutter that splits
   nothing, a mesh that would be too large), which :class:`SceneError` reports.
 
-Both become FastAPI's 422 shape ``[{"loc": ["body", ...], "msg": "...", "type": "..."}]``:
-:meth:`SceneError.to_detail` and :func:`validation_detail` produce it. Every message is a
-plain sentence naming the field, e.g. ``"plies[1].thickness must be greater than 0"``.
+Both are raised as one exception, :class:`SceneError` (schema errors through
+:meth:`SceneError.from_validation`), whose :meth:`SceneError.to_detail` is FastAPI's 422
+shape ``[{"loc": ["body", ...], "msg": "...", "type": "..."}]``. Every message is a plain
+sentence naming the field, e.g. ``"plies[1].thickness must be greater than 0"``.
 """
 
 from __future__ import annotations
@@ -17,6 +18,10 @@ from __future__ import annotations
 import types
 import typing
 from collections.abc import Iterable, Sequence
+
+from pydantic import BaseModel, Tag
+
+from ..laminate.materials import PRESETS
 
 __all__ = ["SceneError", "format_path", "validation_detail"]
 
@@ -35,22 +40,35 @@ def format_path(path: Sequence[PathItem]) -> str:
 
 
 class SceneError(ValueError):
-    """A scene that parses but cannot be built: ``path`` locates the field, ``message`` says why.
+    """Any bad scene: the one exception :func:`solver.parse_scene` and :func:`solver.simulate`
+    raise for input a client can fix, schema and geometric errors alike.
 
-    ``path`` is a tuple of field names and list indices from the scene's top level, e.g.
+    ``detail`` is FastAPI's 422 shape ``[{"loc": ["body", *path], "msg": ..., "type": ...}]``
+    (one entry per problem); ``path`` and ``message`` are those of the first entry. ``path``
+    is a tuple of field names and list indices from the scene's top level, e.g.
     ``("plies", 1, "fibers", "regions", 0, "point")``; ``message`` is a complete sentence.
     """
 
     type = "value_error.scene"
 
-    def __init__(self, path: Iterable[PathItem], message: str):
+    def __init__(self, path: Iterable[PathItem], message: str, *,
+                 detail: list[dict] | None = None):
         self.path = tuple(path)
         self.message = str(message)
+        self.detail = detail if detail is not None else [
+            {"loc": ["body", *self.path], "msg": self.message, "type": self.type}]
         super().__init__(f"{format_path(self.path)}: {self.message}")
+
+    @classmethod
+    def from_validation(cls, exc, root) -> SceneError:
+        """The pydantic errors of ``exc`` (a ``ValidationError``) as one SceneError."""
+        detail = validation_detail(exc, root)
+        first: dict = detail[0] if detail else {"loc": ["body"], "msg": str(exc)}
+        return cls(first["loc"][1:], first["msg"], detail=detail)
 
     def to_detail(self) -> list[dict]:
         """FastAPI's error shape: ``[{"loc": ["body", *path], "msg": ..., "type": ...}]``."""
-        return [{"loc": ["body", *self.path], "msg": self.message, "type": self.type}]
+        return self.detail
 
 
 # -- pydantic errors -> plain sentences ------------------------------------------------------
@@ -64,8 +82,6 @@ def _unwrap(tp):
 
 
 def _is_model(tp) -> bool:
-    from pydantic import BaseModel
-
     return isinstance(tp, type) and issubclass(tp, BaseModel)
 
 
@@ -78,8 +94,6 @@ def _union_members(tp) -> list | None:
 
 def _member_tag(member) -> str | None:
     """The tag of a union member: a ``pydantic.Tag`` annotation or a model's ``kind`` literal."""
-    from pydantic import Tag
-
     if typing.get_origin(member) is typing.Annotated:
         for meta in typing.get_args(member)[1:]:
             if isinstance(meta, Tag):
@@ -213,8 +227,6 @@ def _sentence(err: dict, subject: str, clean: Sequence[PathItem], parent) -> str
         return f"{subject} must be a list"
     if t in ("dict_type", "model_type", "model_attributes_type"):
         if last == "material":
-            from .materials import PRESETS
-
             return (
                 f"{subject} must be a material preset name ({', '.join(sorted(PRESETS))}) or an "
                 "object with E1, E2, G12, nu12, density, alpha1 and alpha2"
@@ -255,19 +267,15 @@ def _sentence(err: dict, subject: str, clean: Sequence[PathItem], parent) -> str
     return f"{subject}: {msg}"
 
 
-def validation_detail(exc, root=None) -> list[dict]:
+def validation_detail(exc, root) -> list[dict]:
     """Turn pydantic errors into FastAPI's shape with readable messages.
 
     ``exc`` is a :class:`pydantic.ValidationError`, FastAPI's ``RequestValidationError``
     (anything with ``.errors()``) or a list of pydantic error dicts. A leading ``"body"`` in
-    a ``loc`` is accepted and kept. ``root`` is the model the locations start from (default:
-    :class:`solver.scene.Scene`); pydantic's union tags (``"plate"``, ``"pixels"``, ...) are
+    a ``loc`` is accepted and kept. ``root`` is the model the locations start from (the
+    :class:`solver.scene.schema.Scene` for a scene); pydantic's union tags (``"plate"``, ``"pixels"``, ...) are
     removed from the locations so they name the scene's own fields.
     """
-    if root is None:
-        from .scene import Scene
-
-        root = Scene
     errors = exc.errors() if hasattr(exc, "errors") else list(exc)
     out = []
     seen = set()

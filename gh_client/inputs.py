@@ -1,4 +1,10 @@
-"""Plain Python lists -> a wire-format v1 scene dict (DESIGN.md). No Rhino here.
+"""The Morph inputs: their presets, defaults and units, and plain Python lists -> a
+wire-format v1 scene dict (docs/wire-format.md). No Rhino here.
+
+This module is the one copy of what the GhPython components (:mod:`gh_client.component`)
+and the Hops function (:mod:`server.hops`) share: :data:`DEFAULT_MATERIAL`,
+:data:`DEFAULT_PRESET`, :data:`MESH_PRESETS`, :data:`MATERIAL_PRESETS` and the unit table
+(:func:`normalize_units`, :func:`unit_label`).
 
 :mod:`gh_client.rhino` turns Grasshopper inputs into plain lists; :func:`build_scene` turns
 those into the scene the service takes::
@@ -37,10 +43,10 @@ Inputs (every length in ``units``; only x and y of a point count):
 - ``thickness``, ``shrinkage``, ``material``: one value for all plies or one per ply.
   Shrinkage is a fraction (0.03 = 3 %, positive shrinks, 0 = passive ply) across the fibers,
   or a dict ``{"transverse": .., "fiber": ..}``. A material is a preset name
-  (``"carbon_epoxy"``, ``"glass_epoxy"``, ``"aramid_epoxy"``, ``"isotropic_resin"``), a dict
-  of constants, or that dict as JSON text.
-- ``preset``: mesh fineness, ``"preview"``, ``"default"`` or ``"accurate"``, or a number: the
-  mesh's edge length.
+  (:data:`MATERIAL_PRESETS`: ``"carbon_epoxy"``, ``"glass_epoxy"``, ``"aramid_epoxy"``,
+  ``"isotropic_resin"``), a dict of constants, or that dict as JSON text.
+- ``preset``: mesh fineness, one of :data:`MESH_PRESETS` (``"preview"``, ``"default"`` or
+  ``"accurate"``), or a number: the mesh's edge length.
 - ``units``: ``"mm"``, ``"cm"`` or ``"m"`` (Rhino's names such as ``"Millimeters"`` too).
   Inches and feet are sent in cm: the lengths are multiplied by :func:`unit_factor`; turn the
   result back with :func:`gh_client.results.scale_result`.
@@ -56,6 +62,9 @@ from __future__ import absolute_import, division, print_function
 import json
 
 __all__ = [
+    "DEFAULT_MATERIAL",
+    "DEFAULT_PRESET",
+    "MATERIAL_PRESETS",
     "MESH_PRESETS",
     "SceneInputError",
     "angle_plies",
@@ -65,23 +74,33 @@ __all__ = [
     "parse_flag",
     "parse_path",
     "unit_factor",
+    "unit_label",
 ]
 
+#: Mesh fineness presets, coarsest first (the solver's ``mesh.preset``).
 MESH_PRESETS = ("preview", "default", "accurate")
+#: Material preset names the solver knows (``plies[i].material``).
+MATERIAL_PRESETS = ("carbon_epoxy", "glass_epoxy", "aramid_epoxy", "isotropic_resin")
+#: What the components and the Hops function use when Material is not given.
+DEFAULT_MATERIAL = "carbon_epoxy"
+#: What the components and the Hops function use when Preset is not given.
+DEFAULT_PRESET = "preview"
 
 _STRING_TYPES = (type(u""), type(""))
 _ISO_WORDS = ("iso", "isotropic", "none", "")
 
-# name -> (wire units, factor: wire length = factor * input length)
+# name -> (wire units, factor: wire length = factor * input length, short label)
 _UNITS = {
-    "mm": ("mm", 1.0), "millimeter": ("mm", 1.0), "millimeters": ("mm", 1.0),
-    "millimetre": ("mm", 1.0), "millimetres": ("mm", 1.0),
-    "cm": ("cm", 1.0), "centimeter": ("cm", 1.0), "centimeters": ("cm", 1.0),
-    "centimetre": ("cm", 1.0), "centimetres": ("cm", 1.0),
-    "m": ("m", 1.0), "meter": ("m", 1.0), "meters": ("m", 1.0),
-    "metre": ("m", 1.0), "metres": ("m", 1.0),
-    "in": ("cm", 2.54), "inch": ("cm", 2.54), "inches": ("cm", 2.54),
-    "ft": ("cm", 30.48), "foot": ("cm", 30.48), "feet": ("cm", 30.48),
+    "mm": ("mm", 1.0, "mm"), "millimeter": ("mm", 1.0, "mm"),
+    "millimeters": ("mm", 1.0, "mm"), "millimetre": ("mm", 1.0, "mm"),
+    "millimetres": ("mm", 1.0, "mm"),
+    "cm": ("cm", 1.0, "cm"), "centimeter": ("cm", 1.0, "cm"),
+    "centimeters": ("cm", 1.0, "cm"), "centimetre": ("cm", 1.0, "cm"),
+    "centimetres": ("cm", 1.0, "cm"),
+    "m": ("m", 1.0, "m"), "meter": ("m", 1.0, "m"), "meters": ("m", 1.0, "m"),
+    "metre": ("m", 1.0, "m"), "metres": ("m", 1.0, "m"),
+    "in": ("cm", 2.54, "in"), "inch": ("cm", 2.54, "in"), "inches": ("cm", 2.54, "in"),
+    "ft": ("cm", 30.48, "ft"), "foot": ("cm", 30.48, "ft"), "feet": ("cm", 30.48, "ft"),
 }
 
 
@@ -135,10 +154,7 @@ def _fmt(x):
     return "%g" % x
 
 
-def normalize_units(units):
-    """``"Millimeters"`` -> ``("mm", 1.0)``; ``"inches"`` -> ``("cm", 2.54)``."""
-    if units is None:
-        return ("cm", 1.0)
+def _unit_entry(units):
     key = str(units).strip().lower()
     if key.startswith("unitsystem."):
         key = key[len("unitsystem."):]
@@ -149,6 +165,22 @@ def normalize_units(units):
             % (units,),
         )
     return _UNITS[key]
+
+
+def normalize_units(units):
+    """``"Millimeters"`` -> ``("mm", 1.0)``; ``"inches"`` -> ``("cm", 2.54)``."""
+    if units is None:
+        return ("cm", 1.0)
+    wire, factor, _ = _unit_entry(units)
+    return (wire, factor)
+
+
+def unit_label(units):
+    """The short name of a unit for display: ``"Inches"`` -> ``"in"``, ``"Millimeters"`` ->
+    ``"mm"`` (None: ``"cm"``, the scene's default)."""
+    if units is None:
+        return "cm"
+    return _unit_entry(units)[2]
 
 
 def unit_factor(units):
@@ -200,7 +232,7 @@ def _ring(points, what, input_name, factor):
     pts = [_point(p, "%s point %d" % (what, i), input_name, factor) for i, p in
            enumerate(points)]
     _check_flat(pts, what, input_name)
-    xy = []
+    xy = []  # type: list[list[float]]
     for p in pts:
         q = [p[0], p[1]]
         if not xy or q != xy[-1]:
@@ -276,7 +308,7 @@ def _polylines(value, input_name, factor):
             continue
         pts = [_point(p, "cutter %d point %d" % (i, j), input_name, factor)[:2]
                for j, p in enumerate(pl)]
-        dedup = []
+        dedup = []  # type: list[list[float]]
         for q in pts:
             if not dedup or q != dedup[-1]:
                 dedup.append(q)
@@ -386,7 +418,7 @@ def angle_plies(angles, n_labels=0, has_cutters=False, default_angle=0.0, labels
                 cutters=None):
     """Per-ply ``fibers`` dicts from the Angles branches (see the module docstring)."""
     branches = _branches(angles)
-    by_ply = {}
+    by_ply = {}  # type: dict[int, list]
     for path, values in branches:
         if len(path) > 2:
             raise SceneInputError(
@@ -564,7 +596,7 @@ def _material(v, i):
             return m
         return text
     raise SceneInputError("Material", "ply %d's material is %r; give a preset name such as "
-                          "carbon_epoxy or a JSON object of constants" % (i, v))
+                          "%s or a JSON object of constants" % (i, v, DEFAULT_MATERIAL))
 
 
 def _mesh(preset, factor):
@@ -579,8 +611,8 @@ def _mesh(preset, factor):
         try:
             size = float(key)
         except ValueError:
-            raise SceneInputError("Preset", "%r is not a mesh preset; use preview, default, "
-                                  "accurate, or an edge length (a number)" % (preset,))
+            raise SceneInputError("Preset", "%r is not a mesh preset; use %s, or an edge "
+                                  "length (a number)" % (preset, ", ".join(MESH_PRESETS)))
     else:
         size = _number(preset, "the mesh size", "Preset")
     if not (_isfinite(size) and size > 0):
@@ -589,7 +621,7 @@ def _mesh(preset, factor):
     return {"size": size * factor}
 
 
-def build_scene(outline, angles, thickness, shrinkage, material="carbon_epoxy", cutters=None,
+def build_scene(outline, angles, thickness, shrinkage, material=DEFAULT_MATERIAL, cutters=None,
                 labels=None, preset=None, units="cm", default_angle=0.0, holes=None,
                 solver=None, effects=None):
     """A wire-format v1 scene dict from plain lists (see the module docstring)."""
@@ -605,7 +637,7 @@ def build_scene(outline, angles, thickness, shrinkage, material="carbon_epoxy", 
     shrink = [_shrinkage(v, i) for i, v in
               enumerate(_per_ply(shrinkage, n, "Shrinkage", "a shrinkage (0.03 = 3 %)"))]
     mats = [_material(v, i) for i, v in
-            enumerate(_per_ply(material if material is not None else "carbon_epoxy", n,
+            enumerate(_per_ply(material if material is not None else DEFAULT_MATERIAL, n,
                                "Material", "a material"))]
     plies = []
     for i in range(n):

@@ -1,4 +1,4 @@
-"""gh_client.scene (plain lists -> wire-format scene) and gh_client.results (display)."""
+"""gh_client.inputs (plain lists -> wire-format scene) and gh_client.results (display)."""
 
 from __future__ import annotations
 
@@ -6,6 +6,18 @@ import json
 
 import pytest
 
+import solver
+from gh_client.inputs import (
+    DEFAULT_MATERIAL,
+    DEFAULT_PRESET,
+    MATERIAL_PRESETS,
+    MESH_PRESETS,
+    SceneInputError,
+    build_scene,
+    normalize_units,
+    parse_path,
+    unit_label,
+)
 from gh_client.results import (
     colour,
     direction_segments,
@@ -14,8 +26,7 @@ from gh_client.results import (
     scale_result,
     status_lines,
 )
-from gh_client.scene import SceneInputError, build_scene, normalize_units, parse_path
-from solver.scene import parse_scene
+from solver import parse_scene
 
 RECT = [[-5, -2, 0], [5, -2, 0], [5, 2, 0], [-5, 2, 0], [-5, -2, 0]]
 CUT = [[0, -3], [0, 3]]  # splits RECT into a left and a right half
@@ -197,6 +208,11 @@ def test_units():
     with pytest.raises(SceneInputError) as ei:
         normalize_units("Yards")
     assert ei.value.input == "Units" and "inches" in str(ei.value)
+    assert [unit_label(u) for u in ("Millimeters", "UnitSystem.Centimeters", "metres",
+                                    "Inches", "feet", None)] == ["mm", "cm", "m", "in", "ft",
+                                                                 "cm"]
+    with pytest.raises(SceneInputError):
+        unit_label("Yards")
 
     s = base(units="Millimeters", thickness=[1.0])
     assert s["units"] == "mm" and s["plies"][0]["thickness"] == 1.0
@@ -285,3 +301,40 @@ def test_status_lines():
     assert lines[0] == "converged: stable"
     assert lines[1] == "k1 = 0.1 1/cm, k2 = 0 1/cm, dir1 = 0.0 deg"
     assert lines[2] == "residual 2.00e-10, 7 iterations, 0.25 s, 3 vertices"
+
+
+# -- the presets the client knows are the solver's -----------------------------------------------
+
+
+def _schema_enums(schema, key):
+    """Every ``enum`` found under a property named ``key`` anywhere in a JSON Schema."""
+    found = []
+
+    def walk(node, prop=None):
+        if isinstance(node, dict):
+            if prop == key and "enum" in node:
+                found.append(node["enum"])
+            for k, v in node.items():
+                if k == "properties" and isinstance(v, dict):
+                    for name, sub in v.items():
+                        walk(sub, name)
+                else:
+                    walk(v, prop if k in ("anyOf", "oneOf", "allOf") else None)
+        elif isinstance(node, list):
+            for v in node:
+                walk(v, prop)
+
+    walk(schema)
+    return found
+
+
+def test_presets_match_the_solver():
+    """gh_client keeps its own copy of the preset names (it must not import solver): they
+    are the names the solver's scene schema accepts, and the defaults are among them."""
+    schema = solver.Scene.model_json_schema()
+    mesh = _schema_enums(schema, "preset")
+    assert mesh and all(sorted(e) == sorted(MESH_PRESETS) for e in mesh), mesh
+    materials = [e for e in _schema_enums(schema, "material") if all(isinstance(x, str)
+                                                                     for x in e)]
+    assert materials and all(sorted(e) == sorted(MATERIAL_PRESETS) for e in materials), materials
+    assert DEFAULT_MATERIAL in MATERIAL_PRESETS and DEFAULT_PRESET in MESH_PRESETS

@@ -5,7 +5,7 @@ Conventions (they fix the signs of the shell model):
 - Plies are listed bottom first; ``z`` runs from the bottom face (-H/2) to the top face
   (+H/2) of the laminate, measured from its geometric mid-plane, toward the top ply.
 - The shell's curvature ``K`` is its second fundamental form in the rest frame,
-  positive where the surface bends toward the top normal (DESIGN.md). The strain at
+  positive where the surface bends toward the top normal (docs/wire-format.md). The strain at
   height ``z`` is then ``eps(z) = eps - z K`` (CLT's usual ``kappa`` is ``-K``).
 - Voigt vectors use engineering shear: (e11, e22, 2 e12) and (K11, K22, 2 K12).
 
@@ -25,7 +25,33 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .terms.membrane import rotate_stiffness, rotate_strain_to_reference
+
+def strain_rotation(angle: np.ndarray) -> np.ndarray:
+    """T (m, 3, 3) mapping engineering-Voigt strain from the reference frame to the
+    material frame rotated by ``angle`` (radians, counter-clockwise)."""
+    c, s = np.cos(angle), np.sin(angle)
+    T = np.empty(np.shape(angle) + (3, 3))
+    T[..., 0, 0] = c * c
+    T[..., 0, 1] = s * s
+    T[..., 0, 2] = c * s
+    T[..., 1, 0] = s * s
+    T[..., 1, 1] = c * c
+    T[..., 1, 2] = -c * s
+    T[..., 2, 0] = -2 * c * s
+    T[..., 2, 1] = 2 * c * s
+    T[..., 2, 2] = c * c - s * s
+    return T
+
+
+def rotate_stiffness(C_mat: np.ndarray, angle: np.ndarray) -> np.ndarray:
+    """Stiffness (m, 3, 3) in the reference frame from ``C_mat`` in the material frame."""
+    T = strain_rotation(angle)
+    return np.einsum("...ki,...kl,...lj->...ij", T, C_mat, T)
+
+
+def rotate_strain_to_reference(E_mat: np.ndarray, angle: np.ndarray) -> np.ndarray:
+    """Engineering-Voigt strain (m, 3) from the material frame to the reference frame."""
+    return np.einsum("...ij,...j->...i", strain_rotation(-np.asarray(angle)), E_mat)
 
 
 def plane_stress_Q(E1, E2, G12, nu12) -> np.ndarray:

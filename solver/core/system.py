@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.sparse as sp
 
-from .terms.base import Evaluation, Term
+from ..terms.base import Evaluation, Term
 
 
 @dataclass
@@ -44,7 +44,7 @@ class System:
             raise ValueError("n_vertices must be positive")
         self.n = int(n_vertices)
         self.terms: list[Term] = []
-        self._pattern = None
+        self._pattern: dict | None = None
 
     # -- building -------------------------------------------------------------------
     def add(self, term: Term) -> Term:
@@ -131,7 +131,8 @@ class System:
         X = self._check(X)
         total = 0.0
         G = np.zeros((self.n, 3))
-        blocks, info, evs = [], {}, []
+        blocks, evs = [], []
+        info: dict[str, dict] = {}
         fnorm2 = 0.0
         floor2 = 0.0
         for t in self.terms:

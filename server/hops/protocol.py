@@ -1,0 +1,165 @@
+"""The Resthopper wire format: reading a solve request's input trees, writing the answer.
+
+A request is ``{"pointer", "values": [{"ParamName", "InnerTree": {"{0}": [{"type", "data"},
+...]}}], "absolutetolerance", "angletolerance", "modelunits", ...}``. ``data`` is always a
+string: JSON text of a number or a string, ``{"X","Y","Z"}`` for points and vectors, or for
+geometry the rhino3dm / RhinoCommon JSON encoding (``{"version", "archive3dm",
+"opennurbs", "data"}``). Item and list inputs arrive in one branch (``"0"`` or ``"{0}"``),
+tree inputs with Grasshopper paths (``"{0}"``, ``"{1;2}"``).
+
+The answer is ``{"values": [one tree per output], "errors": [...], "warnings": [...]}``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+
+import rhino3dm
+from fastapi.responses import JSONResponse
+
+from gh_client.inputs import SceneInputError, parse_path
+
+from .errors import HopsInputError
+from .params import COMPONENT, COMPONENT_URI, INPUT_NAMES
+
+__all__ = ["answer", "ascii_text", "branches", "collect", "flat", "item", "number",
+           "parse_key", "pointer_ok", "read_payload", "tree"]
+
+
+# -- reading ----------------------------------------------------------------------------------
+
+
+def read_payload(body: bytes, check_pointer: bool) -> dict:
+    """The request body -> the request object; raises :class:`HopsInputError`."""
+    try:
+        payload = json.loads(body) if body.strip() else None
+    except (ValueError, RecursionError) as exc:
+        raise HopsInputError(f"Request: the body is not valid JSON ({exc}).") from None
+    if not isinstance(payload, dict):
+        raise HopsInputError("Request: the body must be a Hops solve request, a JSON object "
+                             "with 'values'.")
+    if check_pointer and not pointer_ok(payload.get("pointer")):
+        raise HopsInputError(f"Request: this server has no Hops component "
+                             f"'{payload.get('pointer')}'; use {COMPONENT_URI}.")
+    return payload
+
+
+def pointer_ok(pointer) -> bool:
+    """Whether the request's ``pointer`` names the Morph component (``"morph"``,
+    ``"hops/morph"``, ``"/hops/morph"`` or the full URL; missing means morph)."""
+    if pointer is None or (isinstance(pointer, str) and not pointer.strip()):
+        return True
+    p = str(pointer).strip()
+    if "://" in p:
+        p = p.split("://", 1)[1]
+        p = p[p.find("/"):] if "/" in p else ""
+    p = p.split("?", 1)[0].strip("/")
+    return p in (COMPONENT, COMPONENT_URI.strip("/"))
+
+
+def parse_key(key):
+    """A branch key (``"0"``, ``"{1;2}"``) -> its path tuple, or None if unreadable."""
+    try:
+        return parse_path(key)
+    except SceneInputError:
+        return None
+
+
+def branches(tree) -> list[tuple[str, list]]:
+    """An ``InnerTree`` -> ``[(key, items)]`` in path order (unreadable keys last)."""
+    if not isinstance(tree, dict):
+        return []
+    items = [(str(k), v if isinstance(v, list) else [v]) for k, v in tree.items()]
+    return sorted(items, key=lambda kv: (parse_key(kv[0]) is None, parse_key(kv[0]) or ()))
+
+
+def _decode_geometry(value, type_name, input_name):
+    try:
+        # the static CommonObject.Decode is missing from rhino3dm's bundled stubs
+        obj = rhino3dm.CommonObject.Decode(value)  # type: ignore[attr-defined]
+    except Exception:  # rhino3dm raises various types on bad archives
+        obj = None
+    if obj is None:
+        raise HopsInputError(f"{input_name}: could not read the geometry sent as "
+                             f"{type_name or 'geometry'}; send a curve, surface or Brep.")
+    return obj
+
+
+def _value(item, input_name):
+    """One ``{"type", "data"}`` item -> a Python value (number, text, (x, y, z), geometry)."""
+    if not isinstance(item, dict):
+        return item
+    type_name = str(item.get("type") or "")
+    data = item.get("data")
+    value = data
+    if isinstance(data, str):
+        try:
+            value = json.loads(data)
+        except ValueError:
+            value = data
+    if isinstance(value, dict):
+        if {"X", "Y", "Z"} <= set(value):
+            return (value["X"], value["Y"], value["Z"])
+        if "archive3dm" in value or "opennurbs" in value:
+            return _decode_geometry(value, type_name, input_name)
+    return value
+
+
+def collect(values) -> tuple[dict, list[str]]:
+    """``values`` -> ({input name: [(key, [python values])]}, warnings)."""
+    if not isinstance(values, list):
+        raise HopsInputError("Request: 'values' must be a list of inputs "
+                             "({\"ParamName\", \"InnerTree\"}).")
+    out: dict = {}
+    warnings = []
+    for entry in values:
+        if not isinstance(entry, dict):
+            continue
+        name = str(entry.get("ParamName") or "")
+        if name.startswith("RH_IN:"):
+            name = name.split(":")[-1]
+        if name not in INPUT_NAMES:
+            warnings.append(f"Input '{name}' is not an input of Morph; it was ignored.")
+            continue
+        out[name] = [(k, [_value(v, name) for v in items])
+                     for k, items in branches(entry.get("InnerTree"))]
+    return out, warnings
+
+
+def flat(inputs, name) -> list:
+    """All values of an input, every branch in order (None dropped)."""
+    return [v for _, items in inputs.get(name, []) for v in items if v is not None]
+
+
+def item(inputs, name, warnings, default=None):
+    """An item input's value (the first, with a warning if there are more)."""
+    vals = flat(inputs, name)
+    if not vals:
+        return default
+    if len(vals) > 1:
+        warnings.append(f"{name}: takes one value; the first of {len(vals)} was used.")
+    return vals[0]
+
+
+# -- writing ----------------------------------------------------------------------------------
+
+
+def number(x) -> str:
+    x = float(x)
+    return json.dumps(x if math.isfinite(x) else float("nan"))
+
+
+def tree(name, rtype, datas) -> dict:
+    """One output: its items in branch ``{0}`` (no branch when empty)."""
+    return {"ParamName": name, "InnerTree": {"{0}": [{"type": rtype, "data": d}
+                                                      for d in datas]} if datas else {}}
+
+
+def ascii_text(text: str) -> str:
+    return " ".join(str(text).split()).encode("ascii", "replace").decode("ascii")
+
+
+def answer(values, errors, warnings) -> JSONResponse:
+    return JSONResponse({"values": values, "errors": [ascii_text(e) for e in errors],
+                         "warnings": [ascii_text(w) for w in warnings]})

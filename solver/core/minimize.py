@@ -1,0 +1,522 @@
+"""Sparse Newton minimization with a stability check at the end.
+
+:func:`minimize` iterates:
+
+1. Converged? The residual (below) is under the tolerance or at the round-off floor.
+   Such a point must also be stable: the exact Hessian with the held DOFs decoupled
+   factors as positive definite. A saddle is left along its direction of most negative
+   curvature and the iteration goes on (:mod:`solver.core.stability`).
+2. Direction: the Newton step of the exact Hessian where that is positive definite,
+   which gives quadratic convergence near a minimum; otherwise of its element-wise PSD
+   projection, then of the projection plus a growing diagonal shift
+   (:mod:`solver.core.direction`). Dirichlet DOFs and the rigid modes of a free body are
+   held fixed in every step (:mod:`solver.core.constraints`).
+3. Line search: backtracking (Armijo) on the energy; a non-finite energy is a rejection,
+   and a model whose step is rejected is replaced by the next one
+   (:mod:`solver.core.linesearch`).
+4. Update, and assemble energy, gradient and exact Hessian at the new iterate (the
+   sparsity pattern is built once and reused).
+
+Residual. ``residual = ||grad E||_2 / F`` where ``F`` is a force scale: by default the
+root-sum-square of all element forces, sqrt(sum_e |g_e|^2), at the start configuration
+(an internal force of the problem itself, so the ratio is free of units, and nearly
+free of mesh size since both norms scale alike under refinement). A caller that knows a
+better physical scale passes ``force_scale``. The gradient components of Dirichlet DOFs
+are reactions, not out-of-balance forces, and are left out.
+
+Round-off floor. Element forces carry round-off of about eps * |H_e| * diam_e; their
+root-sum-square (times 100) is the smallest net force that means anything. A residual
+at or below that floor also counts as converged (the message says so): stiffness
+contrasts of 1e6 put the floor above a tolerance of 1e-8.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .constraints import constrain, held_dofs, rigid_vertices
+from .direction import descent_direction, model_hessians
+from .linalg import Factorizer, NotPositiveDefinite
+from .linesearch import backtrack
+from .stability import escape_saddle, is_positive_definite
+from .system import Assembly, System
+
+STATUSES = ("converged", "max_iterations", "stalled", "cancelled")
+MAX_MODELS = 25  # model Hessians tried per iteration before the solver gives up
+MAX_ESCAPES = 5  # saddle escapes before a saddle is reported as the end point
+FLOOR_FACTOR = 100.0  # round-off floor = FLOOR_FACTOR * the net-force noise of the assembly
+
+
+@dataclass
+class MinimizeResult:
+    """Outcome of :func:`minimize`; field names follow ``scipy.optimize.OptimizeResult``.
+
+    Lengths are in the unit of ``X0`` and energies in the unit of the system's terms;
+    forces are energy per length.
+
+    Attributes
+    ----------
+    x : ndarray, shape (n, 3)
+        Final configuration, one row per vertex. On success the converged iterate;
+        otherwise the lowest-energy iterate with finite energy and gradient.
+    success : bool
+        ``status == "converged"``.
+    status : str
+        One of :data:`STATUSES`: ``"converged"`` (residual within ``tol`` or the
+        round-off floor, and stable unless ``check_stability=False``),
+        ``"max_iterations"``, ``"stalled"`` (no descent step, a saddle that could not be
+        left, a non-finite gradient, or stagnation at round-off) or ``"cancelled"``.
+    message : str
+        Human-readable account: a headline, then ``"; "``-separated notes (saddle
+        escapes, round-off floor, cause of a stall).
+    nit : int
+        Iterations taken: Newton steps plus saddle-escape steps.
+    fun : float
+        Energy at ``x``, scipy's name; the same value as ``energy``.
+    energy : float
+        Total energy at ``x`` (nan if the start energy is not finite).
+    residual : float
+        Scaled residual ``||grad E||_2 / force_scale`` at ``x``, gradient components
+        of the ``fixed`` DOFs left out; dimensionless (inf for a non-finite start).
+    history : list of dict
+        One entry per iteration, the start as iteration 0 (empty for a non-finite
+        start): ``iteration`` (int), ``energy`` (float), ``residual`` (float), ``step``
+        (float, line-search step length, 1.0 for a saddle escape, 0.0 at the start) and
+        ``regularization`` (str: the model Hessian of the step, ``"none"`` for the exact
+        one, ``"psd"``, ``"psd+shift(mu)"``, or ``"saddle-escape"``).
+    force_scale : float
+        Force scale F of the residual (energy / length; 1.0 for a non-finite start).
+    stable : bool or None
+        Result of the last stability check: True if the exact Hessian (held DOFs and
+        rigid modes removed) is positive definite or only semidefinite, False at a
+        saddle; None if no check was made.
+    n_factorizations : int
+        Sparse factorizations attempted, including rejected models and stability checks.
+    timing : dict of str to float
+        Wall time in seconds: ``assembly_s``, ``factor_s`` (building and factoring
+        models), ``solve_s``, ``line_search_s``, ``stability_s`` (checks and saddle
+        escapes) and ``total_s`` (absent when the start is not finite).
+    terms : dict
+        Per energy term at ``x``: name -> ``{"energy": float, "elements": int,
+        "time_s": float}`` (time of that term's last assembly, seconds).
+    """
+
+    x: np.ndarray
+    success: bool
+    status: str
+    message: str
+    nit: int
+    energy: float
+    residual: float
+    history: list = field(default_factory=list)
+    force_scale: float = 1.0
+    stable: bool | None = None
+    n_factorizations: int = 0
+    timing: dict = field(default_factory=dict)
+    terms: dict = field(default_factory=dict)
+
+    @property
+    def fun(self) -> float:
+        """Energy at ``x`` (``scipy.optimize.OptimizeResult.fun``); equals ``energy``."""
+        return self.energy
+
+
+def minimize(system: System, X0, *, tol: float = 1e-8, max_iter: int = 200, callback=None,
+             force_scale: float | None = None, fixed=None, hessian: str = "exact",
+             linear_solver: str = "auto", check_stability: bool = True) -> MinimizeResult:
+    """Minimize the system's energy from ``X0`` with a globalized sparse Newton method.
+
+    Parameters
+    ----------
+    system : System
+    X0 : array (n, 3)
+        Start configuration.
+    tol : float
+        Target for the scaled residual (see module docstring), default 1e-8.
+    max_iter : int
+        Newton iteration limit, default 200.
+    callback : callable, optional
+        ``callback(info)`` with a dict (``iteration``, ``energy``, ``residual``, ``x``, ...)
+        after every iteration. Returning ``True`` or raising ``StopIteration`` cancels.
+    force_scale : float, optional
+        Force scale F of the residual; default: element-force norm at ``X0``.
+    fixed : bool array (n, 3), optional
+        DOFs held at their ``X0`` values (Dirichlet conditions).
+    hessian : {"exact", "projected"}
+        "exact" (default) uses the exact Hessian wherever it is positive definite;
+        "projected" always projects element Hessians (for comparison benchmarks).
+    linear_solver : {"auto", "cholmod", "superlu"}
+    check_stability : bool
+        Require a positive definite exact Hessian at the end (default True).
+
+    Returns
+    -------
+    MinimizeResult
+    """
+    t_start = time.perf_counter()
+    x, run = _setup(system, X0, fixed, hessian, linear_solver)
+    asm = run.assemble(x)
+    if not _finite(asm):
+        return _nonfinite_start(x, asm, run.timing)
+    run.F = _force_scale(force_scale, asm)
+    r, g = run.residual(asm)
+    history = [_entry(0, asm, r, 0.0, "none")]
+    status, stable = None, None
+    notes: list[str] = []
+    nit = escapes = 0
+    mu_last = 0.0  # shift of the last accepted shifted step: where the next shifts start
+    watch = _Watch(best=(asm.energy, x.copy(), asm), stagnation=_Stagnation(r),
+                   callback=callback)
+
+    while True:
+        if _converged(r, tol, run.floor(asm), notes):
+            verdict = _check_stationary(run, x, asm, check_stability, escapes,
+                                        escapes < MAX_ESCAPES and nit < max_iter, notes)
+            stable, status = verdict.stable, verdict.status
+            if status is not None:
+                break
+            assert verdict.x is not None  # no status: the verdict escaped a saddle
+            x, escapes, nit = verdict.x, escapes + 1, nit + 1
+            asm = run.assemble(x)
+            r, g = run.residual(asm)
+            history.append(_entry(nit, asm, r, 1.0, "saddle-escape"))
+            continue
+        if nit >= max_iter:
+            status = "max_iterations"
+            break
+        step = _newton_step(run, x, asm, g, r < 1e3 * tol, mu_last, hessian == "exact")
+        if step is None:
+            status = "stalled"
+            notes.append("no model Hessian gave a step that lowers the energy")
+            break
+        mu_last = _remember_shift(mu_last, step.mu, step.alpha)
+        E_prev, x = asm.energy, step.x
+        asm = run.assemble(x)
+        nit += 1
+        if not _finite(asm):
+            status = "stalled"
+            notes.append("non-finite gradient after a step")
+            _, x, asm = watch.best
+            break
+        r, g = run.residual(asm)
+        history.append(_entry(nit, asm, r, step.alpha, step.regularization))
+        stop = watch.after_step(x, asm, r, E_prev, history[-1])
+        if stop is not None:
+            status = stop[0]
+            notes.append(stop[1])
+            break
+
+    if status != "converged" and watch.best[0] < asm.energy:
+        _, x, asm = watch.best
+        r, g = run.residual(asm)
+    run.timing["total_s"] = time.perf_counter() - t_start
+    return MinimizeResult(x=x, success=status == "converged", status=status,
+                          message=_message(status, stable, nit, r, tol, max_iter, notes),
+                          nit=nit, energy=float(asm.energy), residual=r, history=history,
+                          force_scale=run.F, stable=stable,
+                          n_factorizations=run.fac.n_factorizations, timing=run.timing,
+                          terms=asm.terms)
+
+
+# -- setup ------------------------------------------------------------------------------
+
+
+@dataclass
+class _Run:
+    """What stays fixed during one call of :func:`minimize`."""
+
+    system: System
+    fac: Factorizer
+    fixed_mask: np.ndarray  # (3n,) bool, vertex-major (DOF 3*v + c): Dirichlet DOFs
+    modes: str  # rigid modes removed by the step constraint: "rigid", "vertical", "none"
+    rigid_verts: tuple[int, int, int] | None  # 3-2-1 vertices, None if no mode is removed
+    timing: dict  # wall seconds per phase, see MinimizeResult.timing
+    F: float = 1.0  # force scale of the residual
+
+    def assemble(self, x: np.ndarray) -> Assembly:
+        """Energy, gradient and exact Hessian at ``x`` (n, 3), timed."""
+        t0 = time.perf_counter()
+        asm = self.system.assemble(x, order=2)
+        self.timing["assembly_s"] += time.perf_counter() - t0
+        return asm
+
+    def residual(self, asm: Assembly) -> tuple[float, np.ndarray]:
+        """Scaled residual and the flat gradient (3n,) with Dirichlet components zeroed."""
+        g = asm.gradient.reshape(-1).copy()
+        g[self.fixed_mask] = 0.0
+        return float(np.linalg.norm(g)) / self.F, g
+
+    def held(self, x: np.ndarray) -> np.ndarray:
+        """Flat DOF indices held fixed in a step from ``x``: Dirichlet plus rigid modes."""
+        return held_dofs(x, self.fixed_mask, self.rigid_verts, self.modes)
+
+    def floor(self, asm: Assembly) -> float:
+        """Round-off floor of the scaled residual at ``asm``."""
+        return FLOOR_FACTOR * asm.roundoff_force / self.F
+
+
+def _setup(system: System, X0, fixed, hessian: str, linear_solver: str
+           ) -> tuple[np.ndarray, _Run]:
+    """Validate the inputs; return the start (n, 3) as a float copy, and the run context."""
+    x = np.array(X0, dtype=float, copy=True)
+    if x.shape != (system.n, 3) or not np.all(np.isfinite(x)):
+        raise ValueError(f"X0 must be a finite array of shape ({system.n}, 3)")
+    if hessian not in ("exact", "projected"):
+        raise ValueError("hessian must be 'exact' or 'projected'")
+    fac = Factorizer(linear_solver)
+    fixed_mask = np.zeros(3 * system.n, dtype=bool)
+    if fixed is not None:
+        fixed_mask[np.asarray(fixed, dtype=bool).reshape(-1)] = True
+    # Dirichlet conditions already remove every rigid mode.
+    modes = system.invariance if not fixed_mask.any() else "none"
+    rigid_verts = rigid_vertices(x) if modes != "none" and system.n >= 3 else None
+    timing = {"assembly_s": 0.0, "factor_s": 0.0, "solve_s": 0.0, "line_search_s": 0.0,
+              "stability_s": 0.0}
+    return x, _Run(system, fac, fixed_mask, modes, rigid_verts, timing)
+
+
+def _finite(asm: Assembly) -> bool:
+    return bool(np.isfinite(asm.energy) and np.all(np.isfinite(asm.gradient)))
+
+
+def _nonfinite_start(x: np.ndarray, asm: Assembly, timing: dict) -> MinimizeResult:
+    """The result for a start where energy or gradient is not finite: nothing to iterate."""
+    energy = float("nan") if not np.isfinite(asm.energy) else asm.energy
+    return MinimizeResult(x, False, "stalled", "energy or gradient is not finite at the start",
+                          0, energy, float("inf"), [], 1.0, None, 0, timing, asm.terms)
+
+
+def _force_scale(force_scale: float | None, asm: Assembly) -> float:
+    """F: the caller's scale, else the element-force norm at the start, never below the
+    round-off floor (a body at rest has no internal force to measure against)."""
+    F = float(force_scale) if force_scale else asm.element_force_norm
+    floor = FLOOR_FACTOR * asm.roundoff_force
+    if not np.isfinite(F) or F <= floor:
+        F = floor if floor > 0 else 1.0
+    return F
+
+
+# -- one iteration ----------------------------------------------------------------------
+
+
+def _converged(r: float, tol: float, floor_r: float, notes: list) -> bool:
+    """Residual test: ``r < tol``, or ``r`` at the round-off floor ``floor_r`` (the first
+    time that decides it, a note saying so is appended to ``notes``)."""
+    if not (r < tol or r <= floor_r):
+        return False
+    if r >= tol and not any("round-off floor" in n for n in notes):
+        notes.append(f"this problem's round-off floor is a residual of {floor_r:.1e} "
+                     "(net forces are resolved to machine precision)")
+    return True
+
+
+@dataclass
+class _Verdict:
+    """What a point with converged residual is: an end point (``status`` set) or a saddle
+    left for ``x``."""
+
+    status: str | None  # "converged", "stalled", or None: go on from x
+    stable: bool | None  # None: not checked
+    note: str | None = None
+    x: np.ndarray | None = None  # (n, 3), the escaped configuration
+
+
+def _check_stationary(run: _Run, x: np.ndarray, asm: Assembly, check: bool, escapes: int,
+                      may_escape: bool, notes: list) -> _Verdict:
+    """Stability check at a converged residual and, at a saddle, the escape step.
+
+    Parameters
+    ----------
+    run : _Run
+    x : ndarray, shape (n, 3)
+    asm : Assembly
+        Assembly at ``x``.
+    check : bool
+        ``check_stability``; False accepts ``x`` as converged, stability unknown.
+    escapes : int
+        Saddle escapes so far (for the message).
+    may_escape : bool
+        False when the escape or iteration budget is spent: a saddle is then the end.
+    notes : list of str
+        The verdict's note, if any, is appended.
+
+    Returns
+    -------
+    _Verdict
+    """
+    verdict = _stationary_verdict(run, x, asm, escapes, may_escape) if check else (
+        _Verdict("converged", None))
+    if verdict.note:
+        notes.append(verdict.note)
+    return verdict
+
+
+def _stationary_verdict(run: _Run, x: np.ndarray, asm: Assembly, escapes: int,
+                        may_escape: bool) -> _Verdict:
+    """:func:`_check_stationary` when stability is checked."""
+    t0 = time.perf_counter()
+    held = run.held(x)
+    Hc = constrain(run.system, asm.hessian, held)
+    stable = is_positive_definite(run.fac, Hc)
+    run.timing["stability_s"] += time.perf_counter() - t0
+    if stable:
+        return _Verdict("converged", True)
+    if not may_escape:
+        return _Verdict("stalled", False, "stopped at a saddle point (indefinite Hessian) "
+                        f"after {escapes} escape attempts")
+    t0 = time.perf_counter()
+    kind, stepped, lam = escape_saddle(run.system, x, asm.energy, Hc, held)
+    run.timing["stability_s"] += time.perf_counter() - t0
+    if kind == "semidefinite":
+        return _Verdict("converged", True, f"the Hessian is only semidefinite (lowest "
+                        f"eigenvalue {lam:.2g}): a degenerate minimum with soft modes beyond "
+                        "the rigid motions")
+    if kind == "none":
+        return _Verdict("stalled", False, "stationary point is not a minimum (lowest Hessian "
+                        f"eigenvalue {lam:.3g}) and no descent along its direction was found")
+    return _Verdict(None, False, f"left a saddle point (lowest Hessian eigenvalue {lam:.3g}) "
+                    "along its negative-curvature direction", stepped)
+
+
+@dataclass
+class _Step:
+    """An accepted Newton step."""
+
+    x: np.ndarray  # (n, 3), the new iterate
+    alpha: float  # line-search step length
+    regularization: str  # model Hessian, see MinimizeResult.history
+    mu: float  # its diagonal shift (0 for the exact Hessian and the plain projection)
+
+
+def _newton_step(run: _Run, x: np.ndarray, asm: Assembly, g: np.ndarray, flat_ok: bool,
+                 mu_last: float, exact: bool) -> _Step | None:
+    """Direction and line search: models in turn until the line search accepts a step.
+
+    Parameters
+    ----------
+    run : _Run
+    x : ndarray, shape (n, 3)
+        Current iterate.
+    asm : Assembly
+        Assembly at ``x``.
+    g : ndarray, shape (3n,)
+        Gradient at ``x``, Dirichlet components zeroed.
+    flat_ok : bool
+        The residual is near the tolerance: accept steps flat to round-off.
+    mu_last : float
+        Shift of the last accepted shifted step.
+    exact : bool
+        Try the exact Hessian first (``hessian="exact"``).
+
+    Returns
+    -------
+    _Step or None
+        None when none of ``MAX_MODELS`` models gave an accepted step.
+    """
+    held = run.held(x)
+    models = model_hessians(run.system, asm, held, mu_last, exact)
+    for _ in range(MAX_MODELS):
+        t0 = time.perf_counter()
+        reg, mu, H = next(models)
+        try:
+            solve = run.fac.factor(H)
+        except NotPositiveDefinite:
+            solve = None
+        run.timing["factor_s"] += time.perf_counter() - t0
+        if solve is None:
+            continue
+        t0 = time.perf_counter()
+        direction = descent_direction(solve, g, held)
+        run.timing["solve_s"] += time.perf_counter() - t0
+        if direction is None:
+            continue
+        p, slope = direction
+        t0 = time.perf_counter()
+        found = backtrack(run.system, x, p, asm.energy, slope, flat_ok=flat_ok)
+        run.timing["line_search_s"] += time.perf_counter() - t0
+        if found is not None:
+            return _Step(found[1], found[0], reg, mu)
+    return None
+
+
+def _remember_shift(mu_last: float, mu: float, alpha: float) -> float:
+    """Shift to start from next time: that of an accepted shifted step, raised 100x if
+    the line search had to cut it short (the shifted model over-stepped)."""
+    if not mu:
+        return mu_last
+    return mu * 100.0 if alpha < 0.1 else mu
+
+
+@dataclass
+class _Stagnation:
+    """Stagnation at round-off: neither residual nor energy improves any more."""
+
+    r_best: float  # residual when it last fell below half of r_best (at first: the start's)
+    count: int = 0  # Newton steps since then
+
+    def stuck(self, r: float, E_prev: float, E: float) -> bool:
+        """Record residual ``r`` of a step from energy ``E_prev`` to ``E``; True when
+        stagnated (8 steps without halving the residual and no energy change)."""
+        if r < 0.5 * self.r_best:
+            self.r_best, self.count = r, 0
+        else:
+            self.count += 1
+        return self.count >= 8 and abs(E_prev - E) <= 1e-13 * max(abs(E), 1e-300)
+
+
+@dataclass
+class _Watch:
+    """Bookkeeping after each Newton step: the best iterate, stagnation, the callback."""
+
+    best: tuple  # (energy, x (n, 3), Assembly): lowest energy at a finite Newton iterate
+    stagnation: _Stagnation
+    callback: Callable | None  # the user's callback
+
+    def after_step(self, x: np.ndarray, asm: Assembly, r: float, E_prev: float, entry: dict
+                   ) -> tuple[str, str] | None:
+        """Record the step to ``x`` (assembly ``asm``, residual ``r``, from energy
+        ``E_prev``; ``entry`` its history record). Returns ``(status, note)`` to stop."""
+        if self.stagnation.stuck(r, E_prev, asm.energy):
+            return "stalled", (f"residual stagnated at {r:.2e}, the round-off floor of this "
+                               "problem (lower the tolerance or rescale)")
+        if asm.energy <= self.best[0]:
+            self.best = (asm.energy, x.copy(), asm)
+        if self.callback is not None and _cancelled(self.callback, dict(entry, x=x)):
+            return "cancelled", "cancelled by the caller"
+        return None
+
+
+def _entry(nit: int, asm: Assembly, r: float, step: float, reg: str) -> dict:
+    """One ``history`` record."""
+    return dict(iteration=nit, energy=asm.energy, residual=r, step=step, regularization=reg)
+
+
+def _cancelled(callback, info: dict) -> bool:
+    """Call the user's callback; True (cancel) if it returns truthy or raises StopIteration."""
+    try:
+        stop = callback(info)
+    except StopIteration:
+        stop = True
+    return bool(stop)
+
+
+def _message(status: str, stable: bool | None, nit: int, r: float, tol: float,
+             max_iter: int, notes: list) -> str:
+    """Headline for ``status`` followed by the notes, ``"; "``-separated."""
+    if status == "converged":
+        cmp = f"< {tol:.0e}" if r < tol else f"within the round-off floor; tolerance {tol:.0e}"
+        head = (f"converged to a stable equilibrium in {nit} iterations "
+                f"(residual {r:.2e} {cmp})")
+        if stable is None:
+            head = f"converged in {nit} iterations (residual {r:.2e}; stability not checked)"
+    elif status == "max_iterations":
+        head = f"reached max_iterations={max_iter} with residual {r:.2e} (tolerance {tol:.0e})"
+    elif status == "cancelled":
+        head = f"cancelled after {nit} iterations at residual {r:.2e}"
+    else:
+        head = f"stalled after {nit} iterations at residual {r:.2e} (tolerance {tol:.0e})"
+    return "; ".join([head] + notes)

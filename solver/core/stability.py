@@ -1,0 +1,106 @@
+"""Stability of a stationary point, and the deterministic escape from a saddle.
+
+A point with a small residual is only a minimum if the exact Hessian, with the held DOFs
+(Dirichlet conditions and rigid modes) decoupled, is positive definite. At a saddle the
+most negative eigenpair is found by shift-invert Lanczos from a fixed start vector, and
+the escape steps along that eigenvector: sign ``+`` or ``-``, whichever gives the lower
+energy (``+`` on a tie, as at a symmetric saddle). Same input, same escape.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from .linalg import Factorizer, NotPositiveDefinite
+from .system import System
+
+SEMIDEFINITE_RTOL = 1e-9  # eigenvalues above -SEMIDEFINITE_RTOL * max|diag| count as zero
+ESCAPE_SPAN = 1e-2  # first escape step: this fraction of the bounding-box diagonal
+
+
+def is_positive_definite(fac: Factorizer, H: sp.spmatrix) -> bool:
+    """True if ``H`` factors as positive definite (one factorization, counted by ``fac``)."""
+    try:
+        fac.factor(H)
+    except NotPositiveDefinite:
+        return False
+    return True
+
+
+def lowest_eigenpair(H: sp.spmatrix) -> tuple[float, np.ndarray, float] | None:
+    """Most negative eigenvalue and its eigenvector, deterministically.
+
+    Parameters
+    ----------
+    H : sparse matrix, shape (N, N)
+        Symmetric; held DOFs decoupled.
+
+    Returns
+    -------
+    (lam, v, scale) or None
+        Eigenvalue, eigenvector (N,) and ``scale = max|diag H|`` (the shift used, and the
+        yardstick for "zero"); None if Lanczos fails.
+    """
+    N = H.shape[0]
+    d = np.abs(H.diagonal())
+    scale = float(np.max(d)) if d.size else 1.0
+    v0 = np.cos(np.arange(N) * 0.7)  # fixed start vector: the same eigenvector every run
+    try:
+        # shift-invert about -scale finds the eigenvalue nearest -scale: the lowest one
+        # unless the spectrum reaches below -scale
+        w, V = spla.eigsh(H, k=1, sigma=-scale, which="LM", v0=v0, tol=1e-8, maxiter=5000)
+    except Exception:
+        try:
+            w, V = spla.eigsh(H, k=1, which="SA", v0=v0, tol=1e-8, maxiter=20000)
+        except Exception:
+            return None
+    return float(w[0]), V[:, 0], scale
+
+
+def escape_saddle(system: System, x: np.ndarray, E0: float, Hc: sp.spmatrix, held: np.ndarray
+                  ) -> tuple[str, np.ndarray | None, float]:
+    """Step along the most negative eigenvector of the constrained Hessian.
+
+    Parameters
+    ----------
+    system : System
+    x : ndarray, shape (n, 3)
+        The stationary point.
+    E0 : float
+        Energy at ``x``.
+    Hc : sparse matrix, shape (3n, 3n)
+        Exact Hessian at ``x`` with the held DOFs decoupled (it failed to factor).
+    held : ndarray of int
+        Flat DOF indices held fixed.
+
+    Returns
+    -------
+    kind : {"step", "semidefinite", "none"}
+        ``"step"``: a lower energy was found along the eigenvector; ``"semidefinite"``:
+        the lowest eigenvalue is zero to round-off (a degenerate minimum, not a saddle);
+        ``"none"``: no eigenpair, or no descent along it.
+    x_new : ndarray, shape (n, 3), or None
+        The escaped configuration (only for ``"step"``).
+    lam : float
+        Lowest eigenvalue (nan if Lanczos failed).
+    """
+    pair = lowest_eigenpair(Hc)
+    if pair is None:
+        return "none", None, float("nan")
+    lam, v, scale = pair
+    if lam >= -SEMIDEFINITE_RTOL * scale:
+        return "semidefinite", None, lam
+    v[held] = 0.0
+    v = v.reshape(-1, 3)
+    span = float(np.linalg.norm(np.ptp(x, axis=0))) or 1.0
+    # first try: the largest coordinate change is ESCAPE_SPAN * span
+    alpha = ESCAPE_SPAN * span / max(np.max(np.abs(v)), 1e-300)
+    for _ in range(30):
+        Ep = system.energy(x + alpha * v)
+        Em = system.energy(x - alpha * v)
+        if min(Ep, Em) < E0:
+            return "step", (x + alpha * v if Ep <= Em else x - alpha * v), lam
+        alpha *= 0.5
+    return "none", None, lam

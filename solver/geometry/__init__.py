@@ -1,0 +1,1 @@
+"""Geometry of the flat panel: outline polygon, region arrangement, meshing, curvature."""

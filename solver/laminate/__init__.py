@@ -1,0 +1,1 @@
+"""The laminate: materials, classical lamination theory, per-face ply fields, shell model."""

@@ -10,12 +10,20 @@ TYPED   := solver server
 
 .PHONY: test serve lint bench venv cholmod clean
 
+# pip's output (setuptools' warnings about the editable build, ~60 lines) goes to
+# $(VENV)/install.log and is shown only when the install fails.
+INSTALL_LOG := $(VENV)/install.log
+
 $(VPY):
-	$(PY) -m venv $(VENV)
-	$(VPY) -m pip install --quiet --upgrade pip
+	@echo "creating $(VENV) with $(PY)"
+	@$(PY) -m venv $(VENV)
+	@$(VPY) -m pip install --quiet --upgrade pip >$(INSTALL_LOG) 2>&1 \
+		|| { cat $(INSTALL_LOG); echo "error: upgrading pip in $(VENV) failed (log: $(INSTALL_LOG))"; exit 1; }
 
 $(STAMP): $(VPY) pyproject.toml
-	$(VPY) -m pip install --quiet -e ".[dev,server]"
+	@echo "installing the project into $(VENV) (first run: about a minute)"
+	@$(VPY) -m pip install --quiet -e ".[dev,server]" >$(INSTALL_LOG) 2>&1 \
+		|| { cat $(INSTALL_LOG); echo "error: installing the project into $(VENV) failed (log: $(INSTALL_LOG))"; exit 1; }
 	@$(MAKE) --no-print-directory cholmod
 	@touch $(STAMP)
 

@@ -35,6 +35,14 @@ def main(argv=None) -> int:
         print(f"error: {exc}", file=sys.stderr)
         return 2
 
+    from .datalock import DataDirInUse, acquire
+
+    try:  # before anything else: a second server must not touch the first one's jobs
+        acquire(settings.data_dir)  # held until this process exits
+    except DataDirInUse as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
+
     from .service import prewarm
 
     prewarm(settings)  # the fork server imports the solver while we import the web stack

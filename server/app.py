@@ -11,15 +11,18 @@ import collections
 from contextlib import asynccontextmanager
 
 from fastapi import FastAPI, Request
+from fastapi.exception_handlers import http_exception_handler
 from fastapi.exceptions import RequestValidationError
 from fastapi.middleware.cors import CORSMiddleware
 from fastapi.responses import JSONResponse
+from starlette.exceptions import HTTPException as StarletteHTTPException
+from starlette.routing import Match
 
 import solver
 
-from . import hops, logs
+from . import docs, hops, logs
 from .config import Settings
-from .middleware import ApiKey, BodyLimit, RequestLog
+from .middleware import ApiKey, BodyLimit, HopsErrors, RequestLog
 from .routers import health, jobs, openapi, schema, simulate
 from .service import SolveService
 
@@ -48,8 +51,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             await service.stop()
             logs.event("stopped")
 
+    # /docs is served by server.docs (Swagger UI from the package, not a CDN)
     app = FastAPI(title="morphsim", version=solver.__version__, description=DESCRIPTION,
-                  lifespan=lifespan)
+                  lifespan=lifespan, docs_url=None)
     app.state.settings = settings
     app.state.service = service
     app.state.stats = collections.Counter()
@@ -63,6 +67,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.include_router(hops.router)
 
     openapi.install(app)
+    docs.install(app)
 
     # middleware, the last added is the outermost: request log > CORS > API key > body limit
     app.add_middleware(BodyLimit, limit=settings.max_body_bytes)
@@ -77,11 +82,38 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             expose_headers=["Content-Disposition", "Retry-After", "X-Request-ID",
                             "X-Solver-Status", "Location"],
         )
+    app.add_middleware(docs.DocsAssets)  # outside the API key, like /docs
+    app.add_middleware(HopsErrors)  # Hops paths: error answers in the shape Hops reads
     app.add_middleware(RequestLog)
     return app
 
 
+_METHODS = ("DELETE", "GET", "HEAD", "OPTIONS", "PATCH", "POST", "PUT")
+
+
+def allowed_methods(app, scope) -> list[str]:
+    """Every method that some route serves at this request's path (for ``Allow``): the
+    router is asked for each method in turn, so included routers count too."""
+    routes = app.router.routes
+    allowed = []
+    for method in _METHODS:
+        probe = {**scope, "type": "http", "method": method}
+        if any(route.matches(probe)[0] == Match.FULL for route in routes):
+            allowed.append(method)
+    return allowed
+
+
 def install_error_handlers(app: FastAPI) -> None:
+    @app.exception_handler(StarletteHTTPException)
+    async def http_error(request: Request, exc: StarletteHTTPException):
+        # Starlette's 405 names the methods of the first route that matched the path only
+        # (FastAPI has one route per method): name them all
+        if exc.status_code == 405:
+            allowed = allowed_methods(request.app, request.scope)
+            if allowed:
+                exc.headers = {**(exc.headers or {}), "Allow": ", ".join(allowed)}
+        return await http_exception_handler(request, exc)
+
     @app.exception_handler(RequestValidationError)
     async def request_validation(request: Request, exc: RequestValidationError):
         # query and path parameters (the body is read by the routes themselves)

@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import json
 from typing import Annotated, Literal
 
-from fastapi import Depends, HTTPException, Request
+from fastapi import Depends, HTTPException, Query, Request
 from fastapi.responses import Response
+
+from solver.result import Result
 
 from .exports import MEDIA_TYPES
 from .service import QueueFull, ShuttingDown, SolveService
@@ -57,3 +60,57 @@ async def client_gone(request: Request) -> None:
         msg = await request.receive()
         if msg["type"] == "http.disconnect":
             return
+
+
+#: the result's top-level fields, in wire order (what ``?fields=`` may name)
+RESULT_FIELDS: tuple[str, ...] = tuple(Result.model_fields)
+_FIELD_NAME = "(" + "|".join(RESULT_FIELDS) + ")"
+
+#: the ``fields`` query parameter of the routes that return a result
+FieldsQuery = Annotated[str | None, Query(
+    description="Only these top-level fields of the result, comma-separated (e.g. "
+                "`status,summary`: a few hundred bytes instead of the whole mesh); JSON "
+                "only. An unknown name is a 422 naming it. Fields: "
+                + ", ".join(f"`{f}`" for f in RESULT_FIELDS) + ".",
+    # the schema states the grammar; the route checks it itself, to name the bad field
+    json_schema_extra={"pattern": f"^{_FIELD_NAME}(,{_FIELD_NAME})*$",
+                       "examples": ["status,summary"]},
+)]
+
+
+def _fields_error(msg: str, typ: str, ctx: dict | None = None) -> HTTPException:
+    detail: dict = {"loc": ["query", "fields"], "msg": msg, "type": typ}
+    if ctx:
+        detail["ctx"] = ctx
+    return HTTPException(422, [detail])
+
+
+def parse_fields(raw: str | None, fmt: str) -> tuple[str, ...] | None:
+    """The names in ``?fields=`` (None when it is absent); 422 for an unknown name, an
+    empty list, or a format other than JSON."""
+    if raw is None:
+        return None
+    names = [n.strip() for n in raw.split(",")]
+    names = [n for n in names if n]
+    if not names:
+        raise _fields_error("fields names no field; give top-level fields of the result, "
+                            "comma-separated (e.g. fields=status,summary).", "value_error.fields")
+    for n in names:
+        if n not in RESULT_FIELDS:
+            shown = n if len(n) <= 40 else n[:40] + "..."
+            raise _fields_error(
+                f"fields names '{shown}', which is not a field of the result; the fields "
+                f"are {', '.join(RESULT_FIELDS)}.", "value_error.unknown_field",
+                {"field": shown, "allowed": list(RESULT_FIELDS)})
+    if fmt != "json":
+        raise _fields_error(f"fields applies to format=json only, not format={fmt}; leave "
+                            "one of them out.", "value_error.fields_format")
+    return tuple(dict.fromkeys(names))
+
+
+def select_fields(payload: bytes, names: tuple[str, ...]) -> bytes:
+    """The result JSON ``payload`` cut down to ``names`` (in the result's order)."""
+    data = json.loads(payload)
+    keep = set(names)
+    return json.dumps({k: v for k, v in data.items() if k in keep}, allow_nan=False,
+                      separators=(",", ":")).encode()

@@ -11,6 +11,8 @@ import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from solver.scene.limits import DEFAULT_LIMITS, Limits
+
 
 def cpu_count() -> int:
     """Cores this process may run on (the affinity mask where the OS has one)."""
@@ -18,6 +20,40 @@ def cpu_count() -> int:
         return max(1, len(os.sched_getaffinity(0)))
     except (AttributeError, OSError):  # pragma: no cover - macOS, Windows
         return max(1, os.cpu_count() or 1)
+
+
+def total_memory_mb() -> int | None:
+    """Memory this process may use, MB: the cgroup's limit (a container) where one is set,
+    else the machine's physical memory; None if neither can be read."""
+    for path in ("/sys/fs/cgroup/memory.max", "/sys/fs/cgroup/memory/memory.limit_in_bytes"):
+        try:
+            raw = Path(path).read_text().strip()
+        except OSError:
+            continue
+        if raw.isdigit() and int(raw) < 1 << 60:  # "max" or a huge number: no limit
+            cgroup = int(raw) // (1 << 20)
+            break
+    else:
+        cgroup = None
+    try:
+        phys = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") // (1 << 20)
+    except (AttributeError, OSError, ValueError):  # pragma: no cover - not POSIX
+        phys = None
+    known = [m for m in (cgroup, phys) if m]
+    return min(known) if known else None
+
+
+#: a worker's memory cap is at least this (MB), whatever the machine
+MIN_WORKER_MEMORY_MB = 1024
+
+
+def default_worker_memory_mb(workers: int) -> int:
+    """Each worker's share of the memory: 80 % of it split over the workers (at least
+    :data:`MIN_WORKER_MEMORY_MB`); 0 (no cap) where the memory cannot be read."""
+    total = total_memory_mb()
+    if total is None:
+        return 0
+    return max(MIN_WORKER_MEMORY_MB, int(0.8 * total / max(1, workers)))
 
 
 @dataclass(frozen=True)
@@ -35,6 +71,16 @@ class Settings:
     sync_max_vertices: int = 5_000
     #: estimated vertex count above which any scene is refused with 413
     max_vertices: int = 200_000
+    #: size limits counted on the raw scene before any check (413 above them; see
+    #: solver.scene.limits): [x, y] points, holes, plies, pixels, cutter curves
+    max_points: int = DEFAULT_LIMITS.points
+    max_holes: int = DEFAULT_LIMITS.holes
+    max_plies: int = DEFAULT_LIMITS.plies
+    max_pixels: int = DEFAULT_LIMITS.pixels
+    max_cutters: int = DEFAULT_LIMITS.cutters
+    #: address space a solve worker may use, MB (RLIMIT_AS): None = 80 % of the memory
+    #: split over the workers, 0 = no cap. A solve over it fails with "out of memory".
+    worker_max_memory_mb: int | None = None
     #: wall time a job may run before it is stopped and marked failed
     job_timeout_s: float = 1800.0
     #: wall time a synchronous solve may run before it is stopped (413, use /v1/jobs)
@@ -72,14 +118,30 @@ class Settings:
         s.check()
         return s
 
+    @property
+    def limits(self) -> Limits:
+        """The scene size limits (:class:`solver.scene.limits.Limits`)."""
+        return Limits(points=self.max_points, holes=self.max_holes, plies=self.max_plies,
+                      pixels=self.max_pixels, cutters=self.max_cutters)
+
+    @property
+    def worker_memory_mb(self) -> int:
+        """Each worker's memory cap in MB (0: none), the default resolved."""
+        if self.worker_max_memory_mb is None:
+            return default_worker_memory_mb(self.workers)
+        return int(self.worker_max_memory_mb)
+
     def check(self) -> None:
         if not 0 <= self.port <= 65535:
             raise ValueError(f"port {self.port} is not in 0..65535")
         if self.workers < 1:
             raise ValueError("workers must be at least 1")
-        for name in ("max_body_bytes", "sync_max_vertices", "max_vertices"):
+        for name in ("max_body_bytes", "sync_max_vertices", "max_vertices", "max_points",
+                     "max_holes", "max_plies", "max_pixels", "max_cutters"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be at least 1")
+        if self.worker_max_memory_mb is not None and self.worker_max_memory_mb < 0:
+            raise ValueError("worker_max_memory_mb must be 0 (no cap) or a number of MB")
         if self.max_queued < 0:
             raise ValueError("max_queued must be at least 0")
         for name in ("result_ttl_s", "job_timeout_s", "sync_timeout_s"):
@@ -89,7 +151,9 @@ class Settings:
 
 ENV = {f.name: "MORPH_" + f.name.upper() for f in dataclasses.fields(Settings)}
 
-_INT = {"port", "workers", "max_body_bytes", "sync_max_vertices", "max_vertices", "max_queued"}
+_INT = {"port", "workers", "max_body_bytes", "sync_max_vertices", "max_vertices", "max_queued",
+        "max_points", "max_holes", "max_plies", "max_pixels", "max_cutters",
+        "worker_max_memory_mb"}
 _FLOAT = {"result_ttl_s", "job_timeout_s", "sync_timeout_s", "cancel_grace_s"}
 
 

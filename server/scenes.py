@@ -2,8 +2,11 @@
 
 Everything a client can get wrong ends here as an :class:`fastapi.HTTPException`:
 
-- 413: body over ``max_body_bytes``; estimated vertices over ``max_vertices`` (or over
-  ``sync_max_vertices`` for ``POST /v1/simulate``, with a pointer to ``/v1/jobs``).
+- 413: body over ``max_body_bytes``; a scene over a size limit (``max_points``,
+  ``max_holes``, ``max_plies``, ``max_pixels``, ``max_cutters``: counted on the raw JSON
+  before any other check, :mod:`solver.scene.limits`); estimated vertices (an upper bound,
+  :func:`solver.estimate_vertices`) over ``max_vertices`` (or over ``sync_max_vertices``
+  for ``POST /v1/simulate``, with a pointer to ``/v1/jobs``).
 - 400: not JSON (bad syntax, not UTF-8, numbers too long to read).
 - 422: FastAPI's shape ``{"detail": [{"loc": ["body", ...], "msg", "type"}]}`` for
   schema and geometric errors (:class:`solver.SceneError`, ``to_detail()``) and bodies
@@ -23,9 +26,11 @@ from dataclasses import dataclass
 from fastapi import HTTPException, Request
 
 import solver
-from solver.geometry.meshing import UNCOUNTABLE
+from solver.geometry.meshing import UNCOUNTABLE, too_many_vertices
+from solver.scene.limits import NO_LIMITS, SceneTooLarge, check_limits
 
 from . import logs
+from .config import ENV
 
 #: deeper JSON than this is refused (a scene needs about 6 levels; free-form ``effects`` more)
 MAX_DEPTH = 64
@@ -73,15 +78,13 @@ class ParsedScene:
 
 
 def _depth_ok(obj) -> bool:
-    stack = [(obj, 1)]
-    while stack:
+    stack = [(obj, 1)] if isinstance(obj, (dict, list)) else []
+    while stack:  # containers only: numbers and strings cannot nest
         o, d = stack.pop()
         if d > MAX_DEPTH:
             return False
-        if isinstance(o, dict):
-            stack.extend((v, d + 1) for v in o.values())
-        elif isinstance(o, list):
-            stack.extend((v, d + 1) for v in o)
+        stack.extend((v, d + 1) for v in (o.values() if isinstance(o, dict) else o)
+                     if isinstance(v, (dict, list)))
     return True
 
 
@@ -89,7 +92,23 @@ def _detail(loc, msg, typ):
     return [{"loc": ["body", *loc], "msg": msg, "type": typ}]
 
 
-def _parse(body: bytes, stats) -> tuple[dict, solver.Scene, int]:
+#: the setting behind each scene size limit (solver.scene.limits.Limits field -> env name)
+LIMIT_SETTING = {"points": ENV["max_points"], "holes": ENV["max_holes"],
+                 "plies": ENV["max_plies"], "pixels": ENV["max_pixels"],
+                 "cutters": ENV["max_cutters"]}
+
+
+def too_large_scene(exc: SceneTooLarge) -> HTTPException:
+    """413 for a scene over a size limit: the solver's detail, naming the setting."""
+    detail = [dict(d) for d in exc.to_detail()]
+    env = LIMIT_SETTING.get(exc.what)
+    if env:
+        detail[0]["msg"] = detail[0]["msg"].rstrip(".") + f" ({env})."
+        detail[0]["ctx"] = {**detail[0].get("ctx", {}), "setting": env}
+    return HTTPException(413, detail)
+
+
+def _parse(body: bytes, stats, settings, vertex_limit: int) -> tuple[dict, solver.Scene, int]:
     if not body.strip():
         raise HTTPException(400, "The request body is empty; send a scene as JSON.")
     try:
@@ -102,11 +121,17 @@ def _parse(body: bytes, stats) -> tuple[dict, solver.Scene, int]:
         raise HTTPException(422, _detail((), "The scene must be a JSON object "
                                              "({\"surface\": ..., \"plies\": [...]}).",
                                          "model_type"))
+    try:  # the size limits first: counting the raw JSON's lists is cheap, walking it is not
+        check_limits(data, settings.limits)
+    except SceneTooLarge as exc:
+        raise too_large_scene(exc) from None
     if not _depth_ok(data):
         raise HTTPException(422, _detail((), f"The scene is nested more than {MAX_DEPTH} "
                                              "levels deep.", "value_error.depth"))
     try:
-        scene = solver.parse_scene(data)
+        scene = solver.parse_scene(data, limits=NO_LIMITS)
+    except SceneTooLarge as exc:  # pragma: no cover - counted above
+        raise too_large_scene(exc) from None
     except solver.SceneError as exc:
         raise HTTPException(422, exc.to_detail()) from None
     except Exception as exc:  # a solver bug: still the client's scene, so not a 500
@@ -115,20 +140,15 @@ def _parse(body: bytes, stats) -> tuple[dict, solver.Scene, int]:
         raise HTTPException(422, _detail((), f"The scene could not be checked ({type(exc).__name__}: "
                                              f"{exc}); the error has been logged.",
                                          "value_error.scene_check")) from None
-    return data, scene, solver.estimate_vertices(scene)
+    # counted up to the limit that applies (the estimate stops there: cheap for big scenes)
+    return data, scene, solver.estimate_vertices(scene, limit=vertex_limit)
 
 
-def _too_many(est: int, limit: int, sync: bool) -> HTTPException:
-    about = "an uncountable number of" if est >= UNCOUNTABLE else f"about {est:,}"
-    if sync:
-        msg = (f"The mesh would have {about} vertices, more than the limit of {limit:,} for "
-               "synchronous solves; submit the scene to /v1/jobs instead (POST /v1/jobs), or "
-               "choose a coarser mesh.")
-    else:
-        msg = (f"The mesh would have {about} vertices, more than the limit of {limit:,}; "
-               "choose a coarser mesh (a larger mesh.size, or the preset 'preview' or "
-               "'default') or fewer pixels.")
-    ctx: dict[str, object] = {"estimated_vertices": est, "limit": limit}
+def _too_many(scene, est: int, limit: int, sync: bool) -> HTTPException:
+    env = ENV["sync_max_vertices" if sync else "max_vertices"]
+    msg = too_many_vertices(scene, est, limit, sync=sync).rstrip(".")
+    msg = msg.replace(f"the limit of {limit:,}", f"the limit of {limit:,} ({env})", 1) + "."
+    ctx: dict[str, object] = {"estimated_vertices": min(est, UNCOUNTABLE), "limit": limit}
     if sync:
         ctx["jobs_url"] = "/v1/jobs"
     detail = [{"loc": ["body", "mesh"], "msg": msg, "type": "value_error.too_large",
@@ -139,9 +159,13 @@ def _too_many(est: int, limit: int, sync: bool) -> HTTPException:
 async def read_scene(request: Request, *, sync: bool) -> ParsedScene:
     settings = request.app.state.settings
     body = await read_body(request, settings.max_body_bytes)
-    data, scene, est = await asyncio.to_thread(_parse, body, request.app.state.service.counters)
+    limit = min(settings.max_vertices, settings.sync_max_vertices) if sync else \
+        settings.max_vertices
+    data, scene, est = await asyncio.to_thread(_parse, body, request.app.state.service.counters,
+                                               settings, limit)
     if est > settings.max_vertices:
-        raise _too_many(est, settings.max_vertices, sync=False)
+        detail = await asyncio.to_thread(_too_many, scene, est, settings.max_vertices, False)
+        raise detail
     if sync and est > settings.sync_max_vertices:
-        raise _too_many(est, settings.sync_max_vertices, sync=True)
+        raise _too_many(scene, est, settings.sync_max_vertices, sync=True)
     return ParsedScene(data=data, scene=scene, estimate=est)

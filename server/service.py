@@ -16,8 +16,14 @@ process has not ended after ``settings.cancel_grace_s`` it gets SIGTERM, then SI
 cancel returns when the process is gone, so the CPU is free when the client hears back.
 
 Jobs are recorded in :class:`server.store.Store` at every change of state (not at every
-progress message; live progress is kept in memory). On start, jobs a previous process left
+progress message; live progress is kept in memory). On start the data directory is locked
+(:mod:`server.datalock`: one server per directory), then jobs a previous process left
 queued or running are marked ``interrupted``.
+
+Workers get a BLAS/OpenMP thread cap (:mod:`server.threads`) however they start; a fork
+server that died is started again in a thread while the solves wait queued
+(:func:`_forkserver_dead`), not inside the next start on the event loop. A worker that dies
+without a result is reported by its cause (:func:`exit_cause`: the signal, the exit code).
 """
 
 from __future__ import annotations
@@ -31,13 +37,15 @@ import multiprocessing.process
 import multiprocessing.synchronize
 import os
 import signal
+import sys
 import threading
 import time
 import uuid
 from dataclasses import dataclass, field
+from pathlib import Path
 
-from . import logs, worker
-from .config import Settings, cpu_count
+from . import datalock, logs, threads, worker
+from .config import Settings
 from .store import TERMINAL, Store
 
 EMPTY_PROGRESS = {"iteration": 0, "residual": None, "energy": None, "elapsed_s": 0.0}
@@ -99,6 +107,7 @@ class Task:
     exited: asyncio.Event = field(default_factory=asyncio.Event)
     future: asyncio.Future | None = None
     subscribers: list = field(default_factory=list)
+    threads: dict | None = None  # what the worker reported running with (server.threads)
 
 
 def new_id() -> str:
@@ -112,48 +121,62 @@ def iso(t: float | None) -> str | None:
 
 
 _CONTEXTS: dict = {}
-_ENV_SET: list = []  # variables set only for the fork server, removed once it runs
 
 
 def worker_context(method: str, workers: int) -> multiprocessing.context.BaseContext:
-    """The multiprocessing context for solve workers (one per process, created once)."""
+    """The multiprocessing context for solve workers (one per start method, created once).
+
+    ``workers`` is not used here: the thread cap goes with each start
+    (:mod:`server.threads`)."""
     key = method
     if key in _CONTEXTS:
         return _CONTEXTS[key]
     methods = multiprocessing.get_all_start_methods()
     if method not in methods:
         method = "forkserver" if "forkserver" in methods else "spawn"
-    # one BLAS/OpenMP thread per worker by default: the pool already fills the cores.
-    # (Read when the fork server starts; the server's own numpy is already loaded.)
-    threads = str(max(1, cpu_count() // max(1, workers)))
-    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
-        if var not in os.environ:
-            os.environ[var] = threads
-            _ENV_SET.append(var)
     ctx = multiprocessing.get_context(method)
     if method == "forkserver":
-        ctx.set_forkserver_preload(["server.worker", "solver", "solver.simulate",
-                                    "server.exports", "trimesh", "rhino3dm"])
+        ctx.set_forkserver_preload(["server.worker", "server.threads", "threadpoolctl",
+                                    "solver", "solver.simulate", "server.exports", "trimesh",
+                                    "rhino3dm"])
     _CONTEXTS[key] = ctx
     return ctx
 
 
-def _warm_up(ctx: multiprocessing.context.BaseContext) -> None:
+def _warm_up(ctx: multiprocessing.context.BaseContext, limits: dict[str, str]) -> None:
     # typeshed declares Process on each concrete context, not on BaseContext
     p = ctx.Process(target=worker.noop, daemon=True)  # type: ignore[attr-defined]
-    p.start()
+    # the fork server starts (its libraries load) with the thread cap in its environment;
+    # this process's environment is restored once the start returns
+    with threads.start_env(limits):
+        p.start()
     p.join()
-    # the fork server has its environment now; leave this process's as it was (with spawn
-    # or fork every worker reads it again, so it stays)
-    while _ENV_SET and ctx.get_start_method() == "forkserver":
-        os.environ.pop(_ENV_SET.pop(), None)
+
+
+def _forkserver_dead(ctx: multiprocessing.context.BaseContext) -> bool:
+    """Whether ``ctx``'s fork server was started and has died since (Linux: its /proc
+    entry is gone or a zombie; it is not reaped here, multiprocessing does that when it
+    starts the next one). False where it cannot tell: the next start then restarts it."""
+    if ctx.get_start_method() != "forkserver" or not sys.platform.startswith("linux"):
+        return False
+    from multiprocessing import forkserver
+
+    pid = getattr(getattr(forkserver, "_forkserver", None), "_forkserver_pid", None)
+    if not isinstance(pid, int):
+        return False
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except (OSError, IndexError):
+        return True
+    return state in ("Z", "X")
 
 
 def prewarm(settings: Settings) -> threading.Thread:
     """Start the fork server (and its imports) in the background, e.g. while the web
     framework is still importing; :meth:`SolveService.start` then finds it running."""
     ctx = worker_context(settings.start_method, settings.workers)
-    t = threading.Thread(target=_warm_up, args=(ctx,), name="forkserver-warm-up", daemon=True)
+    t = threading.Thread(target=_warm_up, args=(ctx, threads.limits(settings.workers)),
+                         name="forkserver-warm-up", daemon=True)
     t.start()
     return t
 
@@ -170,6 +193,10 @@ class SolveService:
         self._closing = False
         self._sweeper: asyncio.Task | None = None
         self._avg_s = 2.0  # running mean of solve durations, for Retry-After
+        #: the thread-count variables every worker gets (server.threads)
+        self.thread_limits = threads.limits(settings.workers)
+        self._lock_key: str | None = None
+        self._restarting = False  # the fork server is being started again (_pump waits)
         self.started_at = time.time()
         self.counters: collections.Counter = collections.Counter()
 
@@ -188,6 +215,9 @@ class SolveService:
     # -- lifecycle ------------------------------------------------------------------------
 
     async def start(self) -> None:
+        # one server per data directory: a second one would interrupt this one's jobs
+        # (raises datalock.DataDirInUse before touching anything)
+        self._lock_key = datalock.acquire(self.settings.data_dir)
         self._loop = asyncio.get_running_loop()
         self._ctx = worker_context(self.settings.start_method, self.settings.workers)
         for job_id in self.store.interrupt_unfinished(MSG_INTERRUPTED_RUNNING,
@@ -196,7 +226,7 @@ class SolveService:
                        status="interrupted", message="found unfinished at start")
         self.store.expire(self.settings.result_ttl_s)
         self.store.sweep_files()
-        await asyncio.to_thread(_warm_up, self._ctx)
+        await asyncio.to_thread(_warm_up, self._ctx, self.thread_limits)
         self._sweeper = asyncio.create_task(self._sweep_loop())
 
     def begin_shutdown(self) -> None:
@@ -224,6 +254,9 @@ class SolveService:
             except asyncio.TimeoutError:  # pragma: no cover
                 pass
         self.store.close()
+        if self._lock_key is not None:
+            datalock.release(self._lock_key)
+            self._lock_key = None
 
     async def _sweep_loop(self) -> None:
         period = min(60.0, max(1.0, self.settings.result_ttl_s / 10.0))
@@ -301,11 +334,20 @@ class SolveService:
                 asyncio.ensure_future(self._stop(t, "disconnect", "The request was cancelled."))
 
     def _info(self, t: Task) -> dict:
-        return {"units": t.units, "estimated_vertices": t.estimate}
+        info: dict = {"units": t.units, "estimated_vertices": t.estimate}
+        if t.pid is not None:
+            info["worker_pid"] = t.pid
+        return info
 
     # -- running --------------------------------------------------------------------------
 
     def _pump(self) -> None:
+        if self._restarting:
+            return
+        if (self._pending and len(self._running) < self.settings.workers
+                and not self._closing and _forkserver_dead(self.ctx)):
+            self._restart_forkserver()
+            return
         while self._pending and len(self._running) < self.settings.workers and not self._closing:
             t = self._pending.popleft()
             try:
@@ -316,6 +358,30 @@ class SolveService:
                 self._finish(t, "failed", f"The server could not start a worker process "
                                           f"({type(exc).__name__}: {exc}); try again later.")
 
+    def _restart_forkserver(self) -> None:
+        """The fork server died: start it again in a thread (its imports take seconds), the
+        solves waiting meanwhile, instead of inside the next start on the event loop."""
+        self._restarting = True
+        logs.event("forkserver_restart", level=30, queued=len(self._pending))
+        loop = self.loop
+
+        def restart() -> None:
+            try:
+                _warm_up(self.ctx, self.thread_limits)
+            except Exception:  # the next start tries again, and reports its failure
+                logs.event("forkserver_restart_failed", level=40, exc_info=True)
+            finally:
+                def resume() -> None:
+                    self._restarting = False
+                    self._pump()
+
+                try:
+                    loop.call_soon_threadsafe(resume)
+                except RuntimeError:  # pragma: no cover - loop closed
+                    pass
+
+        threading.Thread(target=restart, name="forkserver-restart", daemon=True).start()
+
     def _launch(self, t: Task) -> None:
         s = self.settings
         r, w = self.ctx.Pipe(duplex=False)
@@ -325,13 +391,17 @@ class SolveService:
             max_vertices=s.max_vertices, fmt=t.fmt, units=t.units,
             out_path=str(self.store.result_path(t.id)) if job else None,
             tmp_dir=str(self.store.tmp) if job else None,
+            max_memory_mb=s.worker_memory_mb, estimate=t.estimate,
         )
         # typeshed declares Process on each concrete context, not on BaseContext
+        # the entry applies the thread cap in the worker; the start's environment carries it
+        # to a fork server that this start (re)launches (server.threads)
         p = self.ctx.Process(  # type: ignore[attr-defined]
-            target=worker.run, args=(w, ev, t.scene), kwargs=kwargs,
+            target=threads.run, args=(self.thread_limits, w, ev, t.scene), kwargs=kwargs,
             name=f"morph-solve-{t.id[:8]}", daemon=True)
         try:
-            p.start()
+            with threads.start_env(self.thread_limits):
+                p.start()
         finally:
             w.close()
         t.scene = None  # the worker has it now
@@ -343,7 +413,7 @@ class SolveService:
         threading.Thread(target=self._reader, args=(t, r, p), name=f"reader-{t.id[:8]}",
                          daemon=True).start()
         if job:
-            self.store.update(t.id, state="running", started_at=t.started_at)
+            self.store.update(t.id, state="running", started_at=t.started_at, info=self._info(t))
             self._notify(t, "state", self.record(t.id))
 
     def _reader(self, t: Task, conn, proc) -> None:
@@ -374,6 +444,8 @@ class SolveService:
         if msg[0] == "progress":
             t.progress = msg[1]
             self._notify(t, "progress", msg[1])
+        elif msg[0] == "threads":  # server.threads.run, before the solve
+            t.threads = msg[1]
         else:
             t.outcome = msg
 
@@ -427,9 +499,11 @@ class SolveService:
                        error=err["message"], traceback=err["traceback"])
         else:
             state = "failed"
-            message = (f"The worker process stopped unexpectedly (exit code {code}); it may "
-                       "have run out of memory. Try a coarser mesh.")
+            message = exit_cause(code, t.pid)
             self.counters["worker_crashes"] += 1
+            logs.event("worker_died", level=30, id=t.id, kind=t.kind, worker_pid=t.pid,
+                       exit_code=code, signal=_signal_name(-code) if code and code < 0 else None,
+                       message=message)
         if state != "done" and t.kind == "job":
             self.store.result_path(t.id).unlink(missing_ok=True)
         if state == "done" and t.started_at is not None:
@@ -453,7 +527,8 @@ class SolveService:
                        duration_s=round(duration, 4),
                        queued_s=round((t.started_at or t.finished_at) - t.created_at, 4),
                        iterations=(meta or {}).get("iterations"),
-                       vertices=(meta or {}).get("vertices"), message=message)
+                       vertices=(meta or {}).get("vertices"), worker_pid=t.pid,
+                       threads=(t.threads or {}).get("pools"), message=message)
             return
         # synchronous
         if outcome is not None and outcome[0] == "done" and state == "done":
@@ -580,9 +655,47 @@ def public_record(rec: dict, ttl_s: float) -> dict:
         "expires_at": iso(rec["finished_at"] + ttl_s) if rec.get("finished_at") else None,
         "estimated_vertices": info.get("estimated_vertices"),
         "units": info.get("units"),
+        "worker_pid": info.get("worker_pid"),
         "status_url": f"/v1/jobs/{job_id}",
         "events_url": f"/v1/jobs/{job_id}/events",
         "result_url": f"/v1/jobs/{job_id}/result" if rec["state"] == "done" else None,
         "result": info.get("result"),
     }
     return out
+
+
+def _signal_name(num: int) -> str:
+    try:
+        return signal.Signals(num).name
+    except ValueError:
+        return f"signal {num}"
+
+
+#: what a worker's death by each signal most likely means
+_SIGNAL_CAUSES = {
+    "SIGKILL": "it may have run out of memory (the kernel's out-of-memory killer sends "
+               "SIGKILL); try a coarser mesh",
+    "SIGTERM": "something other than this server asked it to stop (a process manager, an "
+               "administrator, a container shutting down); submit the scene again",
+    "SIGINT": "it was interrupted from outside the server; submit the scene again",
+    "SIGHUP": "its terminal or session went away; submit the scene again",
+    "SIGSEGV": "it crashed in native code; this is a bug, and it has been logged",
+    "SIGBUS": "it crashed in native code; this is a bug, and it has been logged",
+    "SIGABRT": "it aborted in native code; this is a bug, and it has been logged",
+    "SIGFPE": "it crashed in native code; this is a bug, and it has been logged",
+    "SIGILL": "it crashed in native code; this is a bug, and it has been logged",
+}
+
+
+def exit_cause(code: int | None, pid: int | None = None) -> str:
+    """A sentence for a worker that ended without a result, from its exit code (negative:
+    the signal that ended it, as multiprocessing reports it)."""
+    who = f"The worker process (pid {pid})" if pid is not None else "The worker process"
+    if code is not None and code < 0:
+        name = _signal_name(-code)
+        cause = _SIGNAL_CAUSES.get(name, "submit the scene again")
+        return f"{who} was stopped by {name} (signal {-code}) before it finished: {cause}."
+    if code is None:
+        return f"{who} ended without an exit status or a result; submit the scene again."
+    return (f"{who} exited with code {code} without sending a result; this is a bug, and it "
+            "has been logged.")

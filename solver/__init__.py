@@ -13,7 +13,7 @@ Subpackages, in pipeline order: :mod:`solver.scene` (schema, checks, errors),
 """
 
 from . import terms
-from .core.minimize import MinimizeResult, minimize
+from .core.newton import MinimizeResult, minimize
 from .core.system import System
 from .geometry.meshing import estimate_vertices
 from .result import Result
@@ -21,7 +21,8 @@ from .scene.checks import parse_scene
 from .scene.errors import SceneError
 from .scene.schema import Scene
 from .simulate import simulate
+from .sweep import sweep
 
 __all__ = ["MinimizeResult", "Result", "Scene", "SceneError", "System", "estimate_vertices",
-           "minimize", "parse_scene", "simulate", "terms"]
+           "minimize", "parse_scene", "simulate", "sweep", "terms"]
 __version__ = "0.1.0"

@@ -459,6 +459,126 @@ HARD_CASES = {
 }
 
 
+# -- slender panels: the realistic regime (0.1-0.3 mm plies, 10 cm - 1 m, L/t 300-3000) ------
+
+
+def _carbon(angle, shrinkage, thickness=0.015, fibers=None):
+    return ply(thickness=thickness, material="carbon_epoxy", angle=angle, shrinkage=shrinkage,
+               fibers=fibers)
+
+
+def slender_panel(name, *, mesh="preview"):
+    """One of :data:`SLENDER_CASES` (units cm; plies of carbon_epoxy unless said).
+
+    Parameters
+    ----------
+    name : str
+        Key of :data:`SLENDER_CASES`.
+    mesh : str or dict
+        A preset name or a ``mesh`` object.
+
+    Returns
+    -------
+    dict
+    """
+    return dict(SLENDER_CASES[name](), mesh=_mesh(mesh))
+
+
+def _freeform_cut():
+    """A 30 x 20 cm lens-shaped outline with a hole, cut into three regions."""
+    t = np.linspace(0.0, 2.0 * np.pi, 40, endpoint=False)
+    outline = np.c_[15.0 * np.cos(t), 10.0 * np.sin(t) * (1.0 - 0.25 * np.cos(t))]
+    hole = (np.c_[2.0 * np.cos(t[::-1]), 1.5 * np.sin(t[::-1])] + [6.0, 1.0])
+    fibers = {"kind": "regions", "cutters": [[[-5.0, -12.0], [-3.0, 12.0]],
+                                             [[-14.0, 3.0], [16.0, -2.0]]],
+              "regions": [{"point": [-10.0, 0.0], "angle": 90.0},
+                          {"point": [5.0, 5.0], "angle": 30.0},
+                          {"point": [5.0, -6.0], "angle": -60.0}], "default_angle": 0.0}
+    return {"surface": {"kind": "freeform", "boundary": outline.round(6).tolist(),
+                        "holes": [hole.round(6).tolist()]},
+            "plies": [_carbon(0.0, 0.0), _carbon(0.0, 0.01, fibers=fibers)]}
+
+
+def _pixels_mixed():
+    """A 25 x 25 cm plate whose top ply is a 5 x 5 pixel matrix of mixed angles."""
+    angles = [[(37.0 * (3 * r + 7 * c)) % 180.0 - 90.0 for c in range(5)] for r in range(5)]
+    return {"surface": {"kind": "plate", "length": 25, "width": 25},
+            "plies": [_carbon(0.0, 0.0, 0.02),
+                      _carbon(0.0, 0.01, 0.02, fibers={"kind": "pixels", "angles": angles})]}
+
+
+def _rect(kind, length, width, plies):
+    return {"units": "cm", "surface": {"kind": kind, "length": length, "width": width},
+            "plies": plies}
+
+
+#: name -> factory (without ``mesh``) of the slender panels of bench/slender.py
+SLENDER_CASES = {
+    "plate20_0_45": lambda: _rect("plate", 20, 20, [_carbon(0, 0.01), _carbon(45, 0.01)]),
+    "plate20_0_90_top": lambda: _rect("plate", 20, 20, [_carbon(0, 0.0), _carbon(90, 0.01)]),
+    "ribbon30_0_90_top2": lambda: _rect("ribbon", 30, 10, [_carbon(0, 0.0), _carbon(90, 0.02)]),
+    "ribbon40_m30_30": lambda: _rect("ribbon", 40, 10, [_carbon(-30, 0.01, 0.02),
+                                                        _carbon(30, 0.01, 0.02)]),
+    "plate100_4ply": lambda: _rect("plate", 100, 100, [_carbon(a, 0.005, 0.05)
+                                                       for a in (0, 0, 45, 45)]),
+    "iso_bilayer_thin": lambda: bilayer_ribbon(thickness=0.003, shrinkage=0.001, length=10.0,
+                                               width=2.0, h_bottom=0.001,
+                                               bottom=isotropic(3000.0), top=isotropic(1000.0)),
+    "libshell_thin": lambda: {"units": "m", "surface": {"kind": "plate", "length": 1,
+                                                         "width": 1},
+                              "plies": [ply(thickness=0.0015, material=isotropic(1e-6),
+                                            angle=a, shrinkage=0.01) for a in (-45, 45)]},
+    "ribbon60_6ply": lambda: _rect("ribbon", 60, 15, [_carbon(a, 0.008, 0.01)
+                                                      for a in (0, 30, 60, 90, -60, -30)]),
+    "plate50_3ply_15": lambda: _rect("plate", 50, 50, [_carbon(15, 0.0, 0.03),
+                                                       _carbon(75, 0.01, 0.03),
+                                                       _carbon(-20, 0.01, 0.03)]),
+    "freeform_cut": _freeform_cut,
+    "pixels_mixed": _pixels_mixed,
+    "ribbon10_0_90_mild": lambda: _rect("ribbon", 10, 3, [_carbon(0, 0.0, 0.01),
+                                                          _carbon(90, 0.003, 0.01)]),
+}
+
+
+# -- generic spring systems --------------------------------------------------------------------
+
+
+def hanging_net(n=45, *, spacing=1.0, rest=0.97, k=1.0, weight=1e-3):
+    """A square spring net hanging from three of its corners under its own weight.
+
+    ``n`` x ``n`` vertices, ``spacing`` apart in the flat start; structural springs along
+    the rows and columns and shear springs along both diagonals, of rest length ``rest``
+    times their flat length (so the net is taut) and stiffness ``k``; a dead load
+    ``weight`` on every vertex along -z; vertices (0, 0), (0, n-1) and (n-1, 0) held.
+
+    Returns
+    -------
+    system : solver.System
+    X0 : (n*n, 3) the flat start.
+    fixed : (n*n, 3) bool, the held DOFs.
+    """
+    from .core.system import System
+    from .terms.loads import Loads
+    from .terms.springs import Springs
+
+    idx = np.arange(n * n).reshape(n, n)
+    pairs = [((slice(None), slice(0, -1)), (slice(None), slice(1, None)), 1.0),
+             ((slice(0, -1), slice(None)), (slice(1, None), slice(None)), 1.0),
+             ((slice(0, -1), slice(0, -1)), (slice(1, None), slice(1, None)), math.sqrt(2.0)),
+             ((slice(0, -1), slice(1, None)), (slice(1, None), slice(0, -1)), math.sqrt(2.0))]
+    i = np.concatenate([idx[a].ravel() for a, _, _ in pairs])
+    j = np.concatenate([idx[b].ravel() for _, b, _ in pairs])
+    L = np.concatenate([np.full(idx[a].size, rest * spacing * f) for a, _, f in pairs])
+    ys, xs = np.meshgrid(np.arange(n) * spacing, np.arange(n) * spacing, indexing="ij")
+    X0 = np.c_[xs.ravel(), ys.ravel(), np.zeros(n * n)]
+    system = System(n * n)
+    system.add(Springs(i, j, L, k))
+    system.add(Loads(np.arange(n * n), np.tile([0.0, 0.0, -weight], (n * n, 1))))
+    fixed = np.zeros((n * n, 3), dtype=bool)
+    fixed[[idx[0, 0], idx[0, -1], idx[-1, 0]]] = True
+    return system, X0, fixed
+
+
 # -- reference formulas ------------------------------------------------------------------------
 
 

@@ -42,7 +42,7 @@ def linear_guess(rest: np.ndarray, s_star: np.ndarray, area: np.ndarray,
     normal by O(k h), an O(1) error in the discrete curvature.
     """
     n = len(rest) if n_mesh is None else n_mesh
-    surf = _guess_surface(rest[:n], s_star, area, thickness)
+    surf = _guess_surface(rest[:n], s_star, area, thickness, edges)
     X = surf(rest)
     if edges is not None and len(rest) > n and surf.curved:
         lo, hi = edges[:, 0], edges[:, 1]
@@ -77,7 +77,7 @@ class _Surface:
 
 
 def _guess_surface(rest: np.ndarray, s_star: np.ndarray, area: np.ndarray,
-                   thickness: float | None) -> _Surface:
+                   thickness: float | None, edges: np.ndarray | None = None) -> _Surface:
     """The map (P, 2) -> (P, 3) of :func:`linear_guess`, its parameters from the mesh
     vertices ``rest``; attributes ``curved`` (False: the flat identity) and ``span``."""
     w = area / area.sum()
@@ -137,17 +137,44 @@ def _guess_surface(rest: np.ndarray, s_star: np.ndarray, area: np.ndarray,
 
         return _Surface(helicoid, curved=True, span=span)
 
+    radius = (1.0 + _chord_stretch(Q, edges, u_dir, k_big)) / k_big
+
     def surface(P):
         # cylinder of curvature k_big along u; its axis is along v; centre on the +z side
         Q = stretched(P)
         u, v = Q @ u_dir, Q @ v_dir
         phi = k_big * u
         X = np.empty((len(u), 3))
-        X[:, :2] = c + np.outer(np.sin(phi) / k_big, u_dir) + np.outer(v, v_dir)
-        X[:, 2] = (1.0 - np.cos(phi)) / k_big + 0.5 * k_small * v**2 * np.cos(phi)
+        X[:, :2] = c + np.outer(np.sin(phi) * radius, u_dir) + np.outer(v, v_dir)
+        X[:, 2] = (1.0 - np.cos(phi)) * radius + 0.5 * k_small * v**2 * np.cos(phi)
         return X
 
     return _Surface(surface, curved=True, span=span)
+
+
+def _chord_stretch(Q: np.ndarray, edges: np.ndarray | None, u_dir: np.ndarray,
+                   k: float) -> float:
+    """Relative radius increase that keeps the mesh edges at their rest lengths on a
+    cylinder of curvature ``k`` rolled along ``u_dir``.
+
+    Rolled isometrically, an edge spanning du along u becomes a chord shorter by
+    (k du)^2 / 24 of du: at k h = 0.5 a compression of 1 %, far above the natural strains
+    of a slender laminate, so the start would carry a membrane energy many times the
+    equilibrium's (and Newton would spend its first iterations removing it). A radius
+    larger by delta lengthens those chords by delta (du / l)^2 of their length l; delta is
+    the least-squares fit over the mesh edges ``edges`` (E, 2) of the stretched rest
+    positions ``Q`` (n, 2). The turning angle per length, the curvature, is unchanged.
+    """
+    if edges is None:
+        return 0.0
+    edges = edges[(edges < len(Q)).all(axis=1)]
+    d = Q[edges[:, 1]] - Q[edges[:, 0]]
+    ell2 = np.sum(d * d, axis=1)
+    du = d @ u_dir
+    a = du * du / np.where(ell2 > 0, ell2, 1.0)  # (du / l)^2: how much of the edge rolls
+    b = (k * du) ** 2 / 24.0  # the chord's relative shortening along u
+    den = float(a @ a)
+    return float((a * a) @ b / den) if den > 0 else 0.0
 
 
 #: Stretching constant of :func:`relaxed_curvatures`, fitted to the simulated free

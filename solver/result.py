@@ -134,6 +134,9 @@ class Result(_Model):
     history: list[HistoryItem]
     error_estimate: ErrorEstimate | None = Field(
         default=None, description="present when scene.mesh.estimate_error is true")
+    warnings: list[str] = Field(
+        default_factory=list, description="sentences about a result that is valid but "
+        "needs care, e.g. a panel that passes through itself (no self-contact is modelled)")
     diagnostics: dict = Field(default_factory=dict,
                               description="solver details: term costs, load steps, backend")
 

@@ -30,6 +30,7 @@ from . import effects
 from .analysis import analyze, energy_terms
 from .core.continuation import solve
 from .error_estimate import richardson_estimate
+from .geometry.intersection import self_intersections
 from .geometry.meshing import build_mesh
 from .geometry.panel import panel_polygon
 from .initial_guess import linear_guess
@@ -39,6 +40,7 @@ from .laminate.model import build_shell_model
 from .result import Result
 from .scene.checks import parse_scene
 from .scene.errors import SceneError
+from .scene.limits import Limits
 from .scene.schema import Scene
 
 __all__ = ["DEFAULT_MAX_VERTICES", "simulate"]
@@ -50,7 +52,7 @@ LENGTH_M = {"mm": 1e-3, "cm": 1e-2, "m": 1.0}  # metres per unit
 
 def simulate(scene, *, progress=None, cancel=None, max_vertices: int | None = None,
              initial_guess: str = "linear", linear_solver: str = "auto",
-             continuation: bool = True) -> Result:
+             continuation: bool = True, limits: Limits | None = None) -> Result:
     """Simulate the cured shape of a panel.
 
     Parameters
@@ -63,7 +65,11 @@ def simulate(scene, *, progress=None, cancel=None, max_vertices: int | None = No
     cancel : callable, optional
         Polled every iteration; returning True cancels (status "cancelled").
     max_vertices : int, optional
-        Vertex limit, checked before meshing (default 200,000).
+        Vertex limit, checked before meshing (default 200,000) against
+        :func:`solver.estimate_vertices`, an upper bound of the mesh's vertex count.
+    limits : solver.scene.limits.Limits, optional
+        Size limits of the scene (points, holes, plies, pixels, cutters), counted before
+        any other check; default :data:`solver.scene.limits.DEFAULT_LIMITS`.
     initial_guess : {"linear", "flat"}
         Start from the linear-theory shape (default) or the flat panel.
     linear_solver : {"auto", "cholmod", "superlu"}
@@ -78,12 +84,14 @@ def simulate(scene, *, progress=None, cancel=None, max_vertices: int | None = No
     Raises
     ------
     SceneError
-        For any bad input (schema or geometry), with the field's path.
+        For any bad input (schema or geometry), with the field's path; its subclass
+        :class:`solver.scene.limits.SceneTooLarge` for a scene over a size limit or a mesh
+        over ``max_vertices``.
     """
     if initial_guess not in ("linear", "flat"):
         raise ValueError("initial_guess must be 'linear' or 'flat'")
     t0 = time.perf_counter()
-    sc = parse_scene(scene)
+    sc = parse_scene(scene, limits=limits)
     active = effects.active(sc.effects)
     for fx in active:
         fx.check(sc)
@@ -120,12 +128,14 @@ def simulate(scene, *, progress=None, cancel=None, max_vertices: int | None = No
     t2 = time.perf_counter()
     an = analyze(res.x[: model.n_mesh], model, panel)
     terms = energy_terms(model, res.x)
+    warnings = _warnings(res.x[: model.n_mesh], mesh.faces, sc.units)
     t_analysis = time.perf_counter() - t2
     estimate = None
     if sc.mesh.estimate_error and res.status != "cancelled":
         estimate = richardson_estimate(sc, mesh.size, an.summary, simulate, cancel=cancel,
                                        max_vertices=max_vertices, initial_guess=initial_guess,
-                                       linear_solver=linear_solver, continuation=continuation)
+                                       linear_solver=linear_solver, continuation=continuation,
+                                       limits=limits)
     curv = an.curvature
     x = res.x[: model.n_mesh]
     return Result.model_validate(dict(
@@ -142,14 +152,28 @@ def simulate(scene, *, progress=None, cancel=None, max_vertices: int | None = No
         history=[{k: h[k] for k in ("iteration", "energy", "residual", "step", "regularization")}
                  for h in res.history],
         error_estimate=estimate,
+        warnings=warnings,
         diagnostics=dict(
             vertices=model.n_mesh, faces=int(mesh.faces.shape[0]), dofs=3 * model.system.n,
             force_scale=scale, factorizations=res.n_factorizations,
+            corrected_steps=res.n_corrected,
             solver_timing=res.timing, assembled_terms=res.terms, stable=res.stable,
             initial_guess=initial_guess, load_steps=cont["load_steps"],
             plain_newton_status=cont["plain_status"],
         ),
     ))
+
+
+def _warnings(x: np.ndarray, faces: np.ndarray, units: str) -> list[str]:
+    """Sentences about a valid result that needs care: a panel passing through itself."""
+    hit = self_intersections(vertices=x, faces=faces)
+    if not hit:
+        return []
+    p = hit.points[0]
+    return [f"The panel passes through itself ({len(hit.faces)} mesh edges cross the "
+            f"surface, e.g. at ({p[0]:.4g}, {p[1]:.4g}, {p[2]:.4g}) {units}): it rolls past "
+            "a full turn, and the model has no self-contact, so this shape is not physical "
+            "there."]
 
 
 def _mesh_constraints(active) -> tuple[np.ndarray, list]:

@@ -2,15 +2,24 @@
 
 Include it with ``app.include_router(hops.router)``. Routes (no prefix):
 
-- ``GET /hops`` - the list of components this server offers (one: ``/hops/morph``).
-- ``GET /hops/morph`` - the component's metadata: ``Description``, ``Inputs`` and ``Outputs``
+- ``GET /hops`` - the Function Source for Hops' Function Manager: the list of functions this
+  server offers (one), each ``Uri`` relative to ``/hops`` (``/morph``).
+- ``GET /hops/morph`` - the function's metadata: ``Description``, ``Inputs`` and ``Outputs``
   (each ``Name``, ``Nickname``, ``Description``, ``ParamType``, ``ResultType``, ``AtLeast``,
-  ``AtMost``; inputs also ``Default``), the shape ``ghhops_server`` emits.
-- ``POST /hops/solve``, ``POST /solve`` and ``POST /hops/morph`` - a solve. Hops posts to the
-  component's URL with its last segment replaced by ``solve`` (``.../hops/solve`` for
-  ``.../hops/morph``); ``ghhops_server``'s legacy route is ``/solve`` at the root. The body's
-  ``pointer`` names the component (``"morph"``, ``"hops/morph"``, ``"/hops/morph"`` or the
-  full URL; missing means morph).
+  ``AtMost``; inputs also ``Default``), the shape ``ghhops_server`` emits. Hops GETs it twice
+  when its Path is set.
+- ``POST /solve`` - a solve, as current Hops sends it: to ``"http://" + authority +
+  "/solve"`` (the Path's host and port, plain http, the server's root) with ``"pointer":
+  "hops/morph"``. A reverse proxy in front must forward ``/solve`` at the root over http.
+  ``POST /hops/solve`` (older Hops: the Path's last segment replaced by ``solve``) and
+  ``POST /hops/morph`` are solves too. The body's ``pointer`` names the function
+  (``"morph"``, ``"hops/morph"``, ``"/hops/morph"`` or the full URL; missing means morph).
+
+Hops caches every 200 answer in memory by the exact request text (no expiry, until the user
+clears it in Hops' settings): :mod:`.routes` answers 200 only what the same request always
+gets, and 503 / 504 / 500 for the rest. Errors answered by the middleware on these paths are
+in the shape Hops reads (:class:`server.middleware.HopsErrors`); the GETs need no API key,
+the POSTs accept Hops' ``RhinoComputeKey`` header (:class:`server.middleware.ApiKey`).
 
 The routes need the app's :class:`server.service.SolveService` (the
 :data:`server.common.ServiceDep` dependency): every solve runs in its worker pool.
@@ -31,7 +40,14 @@ from __future__ import annotations
 
 from .budget import BUDGET_FRACTION, HOPS_TIMEOUT_S, predicted_seconds
 from .errors import HopsInputError
-from .params import COMPONENT, COMPONENT_URI, INPUTS, OUTPUTS, component_metadata
+from .params import (
+    COMPONENT,
+    COMPONENT_URI,
+    FUNCTION_SOURCE,
+    INPUTS,
+    OUTPUTS,
+    component_metadata,
+)
 from .routes import router, solve_payload
 from .scene import build_hops_scene
 
@@ -39,6 +55,7 @@ __all__ = [
     "BUDGET_FRACTION",
     "COMPONENT",
     "COMPONENT_URI",
+    "FUNCTION_SOURCE",
     "HOPS_TIMEOUT_S",
     "INPUTS",
     "OUTPUTS",

@@ -1,6 +1,8 @@
 """How long a Hops solve may take, and whether a scene fits.
 
-Hops waits 100 s for an answer (.NET ``HttpClient``'s default timeout). A solve is refused
+Hops waits for an answer as long as the user's Hops setting "Timeout (sec)" says
+(HopsAppSettings.HTTPTimeout, 100 s unless changed, set on the HttpClient of each solve
+POST); the server cannot see that setting and assumes the default. A solve is refused
 when the estimated vertex count (:func:`solver.estimate_vertices`) is over the server's
 synchronous limit (``MORPH_SYNC_MAX_VERTICES``, as for ``POST /v1/simulate``) or when the
 time predicted for it (:func:`predicted_seconds`: the solve plus rhino3dm's mesh encoding)
@@ -18,7 +20,8 @@ from ..config import Settings
 __all__ = ["BUDGET_FRACTION", "ERROR_ESTIMATE_COST", "HOPS_TIMEOUT_S", "limits",
            "predicted_seconds", "size_check"]
 
-#: How long Hops waits for an answer: .NET HttpClient's default ``Timeout`` (100 s).
+#: How long Hops waits for an answer by default: its "Timeout (sec)" setting
+#: (HopsAppSettings.HTTPTimeout), 100 s unless the user changed it.
 HOPS_TIMEOUT_S = 100.0
 #: Time of a solve with ``mesh.estimate_error`` relative to one without (1.2-1.5x).
 ERROR_ESTIMATE_COST = 1.4

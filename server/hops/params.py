@@ -1,15 +1,24 @@
 """The Morph component as Hops describes it: its inputs, outputs and metadata (the shape
-``ghhops_server`` emits for ``GET /hops/morph``)."""
+``ghhops_server`` emits for ``GET /hops/morph``).
+
+The functions are listed at :data:`FUNCTION_SOURCE` (``GET /hops``), the URL a user adds
+to Hops' Function Sources; each one's ``Uri`` is relative to that source (``/morph``):
+Hops' Function Manager appends it to the source URL (HopsFunctionMgr.SeekFunctionMenuDirs,
+UriFunctionPathInfo.BuildMenus), giving ``http://host:port/hops/morph``.
+"""
 
 from __future__ import annotations
 
 from gh_client.inputs import DEFAULT_MATERIAL, DEFAULT_PRESET, MATERIAL_PRESETS, MESH_PRESETS
 
-__all__ = ["COMPONENT", "COMPONENT_URI", "DESCRIPTION", "INPUTS", "INPUT_NAMES", "OUTPUTS",
-           "OUTPUT_NAMES", "component_metadata"]
+__all__ = ["COMPONENT", "COMPONENT_URI", "DESCRIPTION", "FUNCTION_SOURCE", "INPUTS",
+           "INPUT_NAMES", "OUTPUTS", "OUTPUT_NAMES", "component_metadata"]
 
 COMPONENT = "morph"
-COMPONENT_URI = "/hops/morph"
+#: The function list's path: the Function Source to give Hops is ``http://host:port/hops``.
+FUNCTION_SOURCE = "/hops"
+#: The Morph function's path on the server (its metadata; a solve is ``POST /solve``).
+COMPONENT_URI = FUNCTION_SOURCE + "/" + COMPONENT
 INT32_MAX = 2147483647
 
 DESCRIPTION = ("Morph: the cured shape of a self-morphing fiber-composite panel, with its "
@@ -89,7 +98,8 @@ OUTPUT_NAMES = [p["Name"] for p in OUTPUTS]
 
 
 def component_metadata() -> dict:
-    """The Hops description of ``/hops/morph``."""
-    return {"Uri": COMPONENT_URI, "Name": COMPONENT, "Nickname": "Morph",
+    """The Hops description of ``/hops/morph``; ``Uri`` is relative to
+    :data:`FUNCTION_SOURCE`."""
+    return {"Uri": COMPONENT_URI[len(FUNCTION_SOURCE):], "Name": COMPONENT, "Nickname": "Morph",
             "Description": DESCRIPTION, "Category": "Morph", "Subcategory": "Simulation",
             "Inputs": INPUTS, "Outputs": OUTPUTS}

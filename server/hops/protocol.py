@@ -4,27 +4,55 @@ A request is ``{"pointer", "values": [{"ParamName", "InnerTree": {"{0}": [{"type
 ...]}}], "absolutetolerance", "angletolerance", "modelunits", ...}``. ``data`` is always a
 string: JSON text of a number or a string, ``{"X","Y","Z"}`` for points and vectors, or for
 geometry the rhino3dm / RhinoCommon JSON encoding (``{"version", "archive3dm",
-"opennurbs", "data"}``). Item and list inputs arrive in one branch (``"0"`` or ``"{0}"``),
-tree inputs with Grasshopper paths (``"{0}"``, ``"{1;2}"``).
+"opennurbs", "data"}``). Item and list inputs arrive in one branch (``"0"`` or ``"{0}"``;
+Hops sends the branch path the data has in Grasshopper, e.g. ``"{0;2}"`` for the third
+item of a grafted list), tree inputs with Grasshopper paths (``"{0}"``, ``"{1;2}"``).
 
 The answer is ``{"values": [one tree per output], "errors": [...], "warnings": [...]}``.
+Hops runs the function once per iteration of the component (a grafted list of outlines: one
+request per branch) and puts each answer's trees where their keys say; every output of an
+answer is therefore in one branch, the path of the request's item and list inputs
+(:func:`iteration_path`), so that a grafted list of outlines gives one branch per panel.
+
+What Hops does with the text (RemoteDefinition.GooFromResthopperObject in McNeel's Hops):
+a number item is read with ``double.Parse`` in the user's culture, so :func:`number` writes
+digits and an exponent only (``"123E-4"``, never ``"0.0123"``, which a comma-decimal culture
+reads as 123), and never NaN or Infinity (culture-specific symbols); a text item has its
+quotes trimmed but JSON escapes are not undone, so :func:`gh_text` keeps it to printable
+ASCII without quotes or backslashes.
 """
 
 from __future__ import annotations
 
 import json
 import math
+from dataclasses import dataclass, field
+from decimal import Decimal
 
 import rhino3dm
 from fastapi.responses import JSONResponse
 
-from gh_client.inputs import SceneInputError, parse_path
+from gh_client.inputs import SceneInputError, format_path, parse_path
 
 from .errors import HopsInputError
-from .params import COMPONENT, COMPONENT_URI, INPUT_NAMES
+from .params import COMPONENT, COMPONENT_URI, INPUT_NAMES, INPUTS
 
-__all__ = ["answer", "ascii_text", "branches", "collect", "flat", "item", "number",
-           "parse_key", "pointer_ok", "read_payload", "tree"]
+__all__ = ["ROOT_PATH", "Reply", "answer", "ascii_text", "branches", "collect", "flat",
+           "gh_text", "item", "iteration_path", "number", "parse_key", "pointer_ok",
+           "read_payload", "tree"]
+
+#: The branch of an answer when the request says nothing else.
+ROOT_PATH = "{0}"
+
+
+@dataclass
+class Reply:
+    """What an answer carries besides its output values, gathered while the request is read
+    (so that an error raised later still comes with the warnings raised before it)."""
+
+    warnings: list[str] = field(default_factory=list)
+    #: the branch every output goes in (:func:`iteration_path`)
+    path: str = ROOT_PATH
 
 
 # -- reading ----------------------------------------------------------------------------------
@@ -127,6 +155,23 @@ def collect(values) -> tuple[dict, list[str]]:
     return out, warnings
 
 
+def iteration_path(inputs) -> str:
+    """The branch of this iteration's outputs: the path of the first item or list input (in
+    the component's order) that is not ``{0}``, else ``{0}``.
+
+    Hops sends an item or list input under the path its data has in Grasshopper for the
+    iteration (RemoteDefinition.GetPathFromInputData): ``{0;2}`` for the third outline of a
+    grafted list. Tree inputs (Angles) come whole and say nothing about the iteration."""
+    for p in INPUTS:
+        if p["AtLeast"] == -1 and p["AtMost"] == -1:  # tree access
+            continue
+        for key, _ in inputs.get(p["Name"], []):
+            path = parse_key(key)
+            if path is not None and path != (0,):
+                return format_path(path)
+    return ROOT_PATH
+
+
 def flat(inputs, name) -> list:
     """All values of an input, every branch in order (None dropped)."""
     return [v for _, items in inputs.get(name, []) for v in items if v is not None]
@@ -145,21 +190,44 @@ def item(inputs, name, warnings, default=None):
 # -- writing ----------------------------------------------------------------------------------
 
 
-def number(x) -> str:
+def number(x) -> str | None:
+    """A finite number as text any .NET culture parses to the same double: an integer
+    mantissa and a decimal exponent (``0.0123`` -> ``"123E-4"``, ``3.0`` -> ``"3"``), the
+    shortest that reads back exactly; it is also a JSON number. None for NaN and infinities
+    (the caller leaves the item out and says so)."""
     x = float(x)
-    return json.dumps(x if math.isfinite(x) else float("nan"))
+    if not math.isfinite(x):
+        return None
+    if x == 0.0:
+        return "0"
+    sign, digits, exp = Decimal(repr(x)).as_tuple()
+    assert isinstance(exp, int)  # a finite Decimal
+    text = "".join(map(str, digits)).lstrip("0")
+    stripped = text.rstrip("0")
+    exp += len(text) - len(stripped)
+    return ("-" if sign else "") + stripped + (f"E{exp}" if exp else "")
 
 
-def tree(name, rtype, datas) -> dict:
-    """One output: its items in branch ``{0}`` (no branch when empty)."""
-    return {"ParamName": name, "InnerTree": {"{0}": [{"type": rtype, "data": d}
-                                                      for d in datas]} if datas else {}}
+def tree(name, rtype, datas, path: str = ROOT_PATH) -> dict:
+    """One output: its items in branch ``path`` (no branch when empty)."""
+    return {"ParamName": name, "InnerTree": {path: [{"type": rtype, "data": d}
+                                                    for d in datas]} if datas else {}}
 
 
 def ascii_text(text: str) -> str:
+    """One line of ASCII (other characters become ``?``)."""
     return " ".join(str(text).split()).encode("ascii", "replace").decode("ascii")
 
 
-def answer(values, errors, warnings) -> JSONResponse:
+def gh_text(text: str) -> str:
+    """The ``data`` of a text item: ASCII, no double quotes (Hops trims them off the ends)
+    nor backslashes (Hops shows JSON escapes as they are)."""
+    return json.dumps(ascii_text(text).replace('"', "'").replace("\\", "/"))
+
+
+def answer(values, errors, warnings, status: int = 200, headers=None) -> JSONResponse:
+    """The answer (a Resthopper schema). Only a 200 is kept in Hops' memory cache; any other
+    status is shown and asked again at the next solve."""
     return JSONResponse({"values": values, "errors": [ascii_text(e) for e in errors],
-                         "warnings": [ascii_text(w) for w in warnings]})
+                         "warnings": [ascii_text(w) for w in warnings]},
+                        status_code=status, headers=headers)

@@ -1,10 +1,25 @@
-"""The Hops routes: the component list, the Morph component's metadata, and its solve.
+"""The Hops routes: the function list, the Morph function's metadata, and its solve.
 
 A solve reads the request (:func:`server.hops.scene.prepare`), checks its size against the
 server's synchronous limits (:mod:`server.hops.budget`), runs it in the server's worker pool
 (:meth:`server.service.SolveService.solve`, as ``POST /v1/simulate`` does: the event loop
 never blocks and the server's limits apply) and turns the result into the output trees
-(:mod:`server.hops.outputs`). Every answer is 200; a failure is in ``errors``.
+(:mod:`server.hops.outputs`).
+
+HTTP status: Hops keeps every 200 answer in its memory cache, keyed by the request text,
+and never asks the server again for the same inputs (RemoteDefinition.Solve and MemoryCache
+in McNeel's Hops). So a 200 is only for answers the same request always gets: a result, or
+an input error or size refusal in ``errors``. What may be different next time is not a 200,
+and Hops shows its ``errors`` without keeping it:
+
+- the service is busy (every worker taken, the queue full): 503 with ``Retry-After``;
+- the server is shutting down, or could not start a worker: 503, ``Retry-After: 5``;
+- the solve ran past the synchronous time limit: 504;
+- the worker or the solver failed, or a bug in this package: 500.
+
+Every one of them is a Resthopper schema (``values``, ``errors``, ``warnings``); the errors
+the middleware and the framework answer on these paths (401, 413, 404, ...) are turned into
+one by :class:`server.middleware.HopsErrors`.
 """
 
 from __future__ import annotations
@@ -26,29 +41,36 @@ from ..service import QueueFull, ShuttingDown, SolveService
 from .budget import ERROR_ESTIMATE_COST, HOPS_TIMEOUT_S, limits, size_check
 from .errors import HopsInputError, detail_messages, hops_advice, sentence
 from .outputs import error_answer, render
-from .params import COMPONENT_URI, component_metadata
-from .protocol import answer
+from .params import COMPONENT_URI, FUNCTION_SOURCE, component_metadata
+from .protocol import Reply, answer
 from .scene import HopsScene, prepare
 
 __all__ = ["router", "solve_payload"]
 
 router = APIRouter(tags=["hops"])
 
+#: Retry-After (s) when the server is stopping or could not start a worker.
+RETRY_SOON_S = 5
 
-@router.get("/hops", summary="Hops: the components this server offers")
+
+@router.get(FUNCTION_SOURCE, summary="Hops: the functions this server offers")
 async def hops_list() -> list:
+    """The Function Source for Hops: each function's ``Uri`` is relative to this path."""
     return [component_metadata()]
 
 
-@router.get(COMPONENT_URI, summary="Hops: the Morph component's inputs and outputs")
+@router.get(COMPONENT_URI, summary="Hops: the Morph function's inputs and outputs")
 async def hops_morph() -> dict:
     return component_metadata()
 
 
 _SOLVE_DOC: dict[str, Any] = dict(
-    summary="Hops: solve the Morph component",
+    summary="Hops: solve the Morph function",
     description="Resthopper request (`values`, `modelunits`, `absolutetolerance`) -> "
-                "`{values, errors, warnings}`. Always 200: bad input comes back in `errors`.",
+                "`{values, errors, warnings}`. 200 for a result and for bad input (in "
+                "`errors`), which Hops may cache; 503 (busy, shutting down), 504 (over the "
+                "time limit) and 500 (internal failure) carry their message in `errors` "
+                "too. Hops posts to `/solve` at the server's root.",
 )
 
 
@@ -57,7 +79,7 @@ async def hops_solve_direct(request: Request, service: ServiceDep):
     return await _solve_endpoint(service, request, check_pointer=False)
 
 
-@router.post("/hops/solve", **_SOLVE_DOC)
+@router.post(FUNCTION_SOURCE + "/solve", **_SOLVE_DOC)
 async def hops_solve(request: Request, service: ServiceDep):
     return await _solve_endpoint(service, request, check_pointer=True)
 
@@ -67,22 +89,24 @@ async def hops_solve_root(request: Request, service: ServiceDep):
     return await _solve_endpoint(service, request, check_pointer=True)
 
 
+_Kind = Literal["busy", "unavailable", "timeout", "error"]
 _RunOutcome = Union[tuple[Literal["done"], bytes], tuple[Literal["invalid"], list],
-                    tuple[Literal["timeout", "error"], str]]
+                    tuple[_Kind, str, int]]
 
 
 async def _run(service: SolveService, request: Request, hs: HopsScene) -> _RunOutcome:
     """Solve in the worker pool: ("done", result JSON bytes) | ("invalid", detail) |
-    ("timeout", message) | ("error", message)."""
+    (kind, message, retry after s) for busy, unavailable, timeout, error."""
     try:
         out = await service.solve(hs.data, fmt="json", units=hs.scene.units,
                                   estimate=hs.estimate,
                                   disconnected=lambda: client_gone(request))
     except QueueFull as exc:
-        return ("error", f"The server is busy (every solve worker is taken and the queue is "
-                         f"full); try again in {exc.retry_after} s.")
+        return ("busy", f"The server is busy (every solve worker is taken and the queue is "
+                        f"full); recompute in {exc.retry_after} s.", exc.retry_after)
     except ShuttingDown:
-        return ("error", "The server is shutting down; try again in a moment.")
+        return ("unavailable", "The server is shutting down; recompute once it is back.",
+                RETRY_SOON_S)
     if out.kind == "done":
         assert out.payload is not None  # "done" carries the result
         return ("done", out.payload)
@@ -90,41 +114,56 @@ async def _run(service: SolveService, request: Request, hs: HopsScene) -> _RunOu
         assert out.detail is not None  # "invalid" carries the detail list
         return ("invalid", out.detail)
     if out.kind == "timeout":
-        return ("timeout", out.message)
-    return ("error", out.message or f"The solve did not finish ({out.kind}).")
+        return ("timeout", out.message, 0)
+    if out.kind in ("cancelled", "unavailable"):  # the server is stopping, or no worker
+        return ("unavailable", out.message or "The solve was stopped; recompute.",
+                RETRY_SOON_S)
+    return ("error", out.message or f"The solve did not finish ({out.kind}).", 0)
 
 
-def _render_payload(payload: bytes, unit: str, factor: float) -> tuple[list, list[str]]:
-    return render(json.loads(payload), unit, factor)
+def _render_payload(payload: bytes, unit: str, factor: float, path: str
+                    ) -> tuple[list, list[str]]:
+    return render(json.loads(payload), unit, factor, path)
+
+
+_STATUS = {"busy": 503, "unavailable": 503, "timeout": 504, "error": 500}
 
 
 async def solve_payload(service: SolveService, request: Request, body: bytes,
-                        check_pointer: bool = True) -> JSONResponse:
-    """One Hops solve (the body already read)."""
+                        check_pointer: bool = True, reply: Reply | None = None
+                        ) -> JSONResponse:
+    """One Hops solve (the body already read). ``reply`` collects the warnings and the
+    outputs' branch as the request is read (the caller's, to answer with them if this
+    raises)."""
+    reply = reply if reply is not None else Reply()
     try:
-        hs = await asyncio.to_thread(prepare, body, check_pointer)
+        hs = await asyncio.to_thread(prepare, body, check_pointer, reply)
     except (HopsInputError, SceneInputError) as exc:
-        return error_answer([hops_advice(sentence(str(exc)))])
+        return error_answer([hops_advice(sentence(str(exc)))], reply.warnings, reply.path)
     except solver.SceneError as exc:
-        return error_answer(detail_messages(exc.to_detail()))
-    warnings = list(hs.warnings)
+        return error_answer(detail_messages(exc.to_detail()), reply.warnings, reply.path)
+    warnings = reply.warnings
     limit, budget = limits(service.settings)
     errors, w = size_check(hs.estimate, limit, budget,
                            cost=ERROR_ESTIMATE_COST if hs.scene.mesh.estimate_error else 1.0)
     warnings += w
     if errors:
-        return error_answer(errors, warnings)
+        return error_answer(errors, warnings, reply.path)
     ran = await _run(service, request, hs)
     if ran[0] == "invalid":
-        return error_answer(detail_messages(ran[1]), warnings)
-    if ran[0] == "timeout":
-        return error_answer([f"{sentence(ran[1])} A Hops solve must finish within "
-                             f"{HOPS_TIMEOUT_S:.0f} s: choose a coarser Preset, or submit "
-                             "the scene to the job API (POST /v1/jobs)."], warnings)
-    if ran[0] != "done":
-        return error_answer([sentence(ran[1])], warnings)
-    values, w = await asyncio.to_thread(_render_payload, ran[1], hs.unit, hs.factor)
-    return answer(values, [], warnings + w)
+        return error_answer(detail_messages(ran[1]), warnings, reply.path)
+    if ran[0] == "done":
+        values, w = await asyncio.to_thread(_render_payload, ran[1], hs.unit, hs.factor,
+                                            reply.path)
+        return answer(values, [], warnings + w)
+    kind, message, retry = ran
+    if kind == "timeout":
+        message = (f"{sentence(message)} A Hops solve must finish within the server's "
+                   f"synchronous limit ({service.settings.sync_timeout_s:g} s) and Hops' "
+                   f"timeout ({HOPS_TIMEOUT_S:.0f} s by default): choose a coarser Preset, "
+                   "or submit the scene to the job API (POST /v1/jobs).")
+    return error_answer([sentence(message)], warnings, reply.path, status=_STATUS[kind],
+                        headers={"Retry-After": str(retry)} if retry else None)
 
 
 async def _solve_endpoint(service: SolveService, request: Request, check_pointer: bool):
@@ -133,13 +172,20 @@ async def _solve_endpoint(service: SolveService, request: Request, check_pointer
     except BodyTooLarge:  # the server's body limit: its 413
         raise
     except Exception as exc:
-        return error_answer([f"Request: the body could not be read ({type(exc).__name__})."])
+        return error_answer([f"Request: the body could not be read ({type(exc).__name__})."],
+                            status=400)
+    reply = Reply()
     try:
-        return await solve_payload(service, request, body, check_pointer)
-    except Exception as exc:  # never a 500 for Hops: it would show nothing
+        return await solve_payload(service, request, body, check_pointer, reply)
+    except Exception as exc:  # a bug: 500, in the shape Hops shows, never cached
+        try:
+            request.app.state.stats["internal_errors"] += 1
+        except Exception:  # pragma: no cover - an app without the counters
+            pass
         try:
             logs.event("hops_failed", level=40, exc_info=True, path=request.url.path)
         except Exception:  # pragma: no cover
             pass
         return error_answer([f"The server failed on this request ({type(exc).__name__}: "
-                             f"{str(exc)[:300]}); the error has been logged."])
+                             f"{str(exc)[:300]}); the error has been logged."],
+                            reply.warnings, reply.path, status=500)

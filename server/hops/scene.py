@@ -27,7 +27,7 @@ from gh_client.inputs import (
 
 from .curves import cutter_polylines, label_points, outline_rings
 from .errors import HopsInputError
-from .protocol import collect, flat, item, parse_key, read_payload
+from .protocol import Reply, collect, flat, item, iteration_path, parse_key, read_payload
 
 __all__ = ["HopsScene", "build_hops_scene", "prepare"]
 
@@ -51,14 +51,19 @@ def _pixel_warning(angles) -> str | None:
     return None
 
 
-def build_hops_scene(payload: dict) -> tuple[dict, str, float, list[str]]:
+def build_hops_scene(payload: dict, reply: Reply | None = None
+                     ) -> tuple[dict, str, float, list[str]]:
     """A Hops request -> ``(scene dict, document unit label, unit factor, warnings)``.
 
-    Raises :class:`HopsInputError` / :class:`gh_client.inputs.SceneInputError`.
+    Raises :class:`HopsInputError` / :class:`gh_client.inputs.SceneInputError`. The
+    warnings (and the outputs' branch) go into ``reply`` as they are found, so that they
+    are still there when an error is raised later.
     """
-    warnings: list[str] = []
+    reply = reply if reply is not None else Reply()
+    warnings = reply.warnings
     inputs, w = collect(payload.get("values"))
     warnings += w
+    reply.path = iteration_path(inputs)
     raw_units = payload.get("modelunits")
     if raw_units is None or (isinstance(raw_units, str) and not raw_units.strip()):
         raw_units = "Millimeters"  # Resthopper's default
@@ -118,10 +123,12 @@ class HopsScene:
     warnings: list[str]
 
 
-def prepare(body: bytes, check_pointer: bool) -> HopsScene:
+def prepare(body: bytes, check_pointer: bool, reply: Reply | None = None) -> HopsScene:
     """The request body -> a checked scene. Raises :class:`HopsInputError`,
-    :class:`gh_client.inputs.SceneInputError` or :class:`solver.SceneError`."""
+    :class:`gh_client.inputs.SceneInputError` or :class:`solver.SceneError`; the warnings
+    found until then, and the outputs' branch, are in ``reply``."""
+    reply = reply if reply is not None else Reply()
     payload = read_payload(body, check_pointer)
-    data, unit, factor, warnings = build_hops_scene(payload)
+    data, unit, factor, warnings = build_hops_scene(payload, reply)
     parsed = solver.parse_scene(data)
     return HopsScene(data, parsed, unit, factor, solver.estimate_vertices(parsed), warnings)

@@ -8,14 +8,22 @@ import json
 from typing import Annotated
 
 from fastapi import APIRouter, HTTPException, Query, Request
-from fastapi.responses import FileResponse, JSONResponse, StreamingResponse
+from fastapi.responses import FileResponse, JSONResponse, Response, StreamingResponse
 
-from ..common import Format, ServiceDep, busy_error, file_headers
+from ..common import (
+    FieldsQuery,
+    Format,
+    ServiceDep,
+    busy_error,
+    file_headers,
+    parse_fields,
+    select_fields,
+)
 from ..exports import MEDIA_TYPES, render
 from ..scenes import read_scene
 from ..service import QueueFull, ShuttingDown, SolveService
 from ..store import JOB_ID, write_atomic
-from .openapi import ERRORS, JOB_EXAMPLE, SCENE_BODY
+from .openapi import ERRORS, JOB_EXAMPLE, QUERY_ERROR, RESULT_RESPONSE, SCENE_BODY
 
 router = APIRouter(prefix="/v1/jobs", tags=["jobs"])
 
@@ -81,12 +89,14 @@ async def events(svc: ServiceDep, job_id: str):
 
 
 @router.get("/{job_id}/result", summary="The result of a finished job",
-            responses={200: {"description": "The result (JSON) or a file in `format`",
-                             "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Result"}}}},
+            responses={200: RESULT_RESPONSE,
                        404: {"description": "Unknown or expired job"},
-                       409: {"description": "The job has not finished, or has no result"}})
+                       409: {"description": "The job has not finished, or has no result"},
+                       422: QUERY_ERROR})
 async def result(svc: ServiceDep, job_id: str,
-                 fmt: Annotated[Format, Query(alias="format")] = "json"):
+                 fmt: Annotated[Format, Query(alias="format")] = "json",
+                 fields: FieldsQuery = None):
+    names = parse_fields(fields, fmt)
     rec = _record_or_404(svc, job_id)
     state = rec["state"]
     if state in ("queued", "running"):
@@ -101,6 +111,16 @@ async def result(svc: ServiceDep, job_id: str,
         raise _not_found(job_id)
     headers = {"X-Solver-Status": str((rec.get("result") or {}).get("status", ""))}
     headers.update(file_headers(job_id, fmt))
+    if fmt == "json" and names is not None:
+        def pick() -> bytes:
+            with open(src, "rb") as fh:
+                return select_fields(fh.read(), names)
+
+        try:
+            data = await asyncio.to_thread(pick)
+        except FileNotFoundError:  # expired just now
+            raise _not_found(job_id) from None
+        return Response(data, media_type=MEDIA_TYPES["json"], headers=headers)
     if fmt == "json":
         return FileResponse(src, media_type=MEDIA_TYPES["json"], headers=headers)
     dst = store.result_path(job_id, fmt)

@@ -2,14 +2,24 @@
 
 from __future__ import annotations
 
+import asyncio
 from typing import Annotated
 
 from fastapi import APIRouter, HTTPException, Query, Request
 
-from ..common import Format, ServiceDep, busy_error, client_gone, payload_response
+from ..common import (
+    FieldsQuery,
+    Format,
+    ServiceDep,
+    busy_error,
+    client_gone,
+    parse_fields,
+    payload_response,
+    select_fields,
+)
 from ..scenes import read_scene
 from ..service import QueueFull, ShuttingDown
-from .openapi import ERRORS, SCENE_BODY
+from .openapi import ERRORS, RESULT_RESPONSE, SCENE_BODY
 
 router = APIRouter(prefix="/v1", tags=["simulate"])
 
@@ -21,15 +31,16 @@ router = APIRouter(prefix="/v1", tags=["simulate"])
         "Runs `solver.simulate` on the scene in a worker process and returns the result "
         "(wire format v1), or the mid-surface as OBJ / PLY / GLB / 3DM with `format`. "
         "Scenes whose estimated vertex count is over the synchronous limit get 413: "
-        "submit them to `POST /v1/jobs`."
+        "submit them to `POST /v1/jobs`. `fields` returns only the named top-level "
+        "fields of the result (`?fields=status,summary`)."
     ),
     openapi_extra=SCENE_BODY,
-    responses={200: {"description": "The result",
-                     "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Result"}}}},
-               **ERRORS},
+    responses={200: RESULT_RESPONSE, **ERRORS},
 )
 async def simulate(request: Request, svc: ServiceDep,
-                   fmt: Annotated[Format, Query(alias="format")] = "json"):
+                   fmt: Annotated[Format, Query(alias="format")] = "json",
+                   fields: FieldsQuery = None):
+    names = parse_fields(fields, fmt)  # before the body: a bad query costs no solve
     parsed = await read_scene(request, sync=True)
     try:
         out = await svc.solve(parsed.data, fmt=fmt, units=parsed.units, estimate=parsed.estimate,
@@ -38,7 +49,10 @@ async def simulate(request: Request, svc: ServiceDep,
         raise busy_error(exc) from None
     if out.kind == "done":
         assert out.payload is not None and out.meta is not None  # "done" carries both
-        return payload_response(out.payload, fmt, request.state.request_id,
+        payload = out.payload
+        if names is not None:
+            payload = await asyncio.to_thread(select_fields, payload, names)
+        return payload_response(payload, fmt, request.state.request_id,
                                 {"X-Solver-Status": out.meta["status"]})
     if out.kind == "invalid":
         assert out.detail is not None  # "invalid" carries the detail list

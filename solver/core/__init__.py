@@ -2,7 +2,7 @@
 check (:func:`minimize`), sparse factorizations and load continuation. Nothing here knows
 about laminates."""
 
-from .minimize import MinimizeResult, minimize
+from .newton import MinimizeResult, minimize
 from .system import Assembly, System
 
 __all__ = ["Assembly", "MinimizeResult", "System", "minimize"]

@@ -5,16 +5,19 @@ laminate, the eigenstrain: :meth:`solver.terms.Shell.set_load`) by lam in (0, 1]
 step is solved by Newton from the previous step's equilibrium. Step control is adaptive: a
 step that converges grows the next increment by 1.5x; one that fails is retried at
 half the increment, down to 1/1024. The user tunes nothing; the result's message says
-how many load steps were needed.
+how many load steps were needed, and its iteration count, history, timings and
+factorization count are those of the whole solve (plain attempt and every step).
 """
 
 from __future__ import annotations
 
+import re
+import time
 from dataclasses import replace
 
 import numpy as np
 
-from .minimize import MinimizeResult, minimize
+from .newton import MinimizeResult, minimize
 
 
 def solve(system, X0, *, set_load, tol, max_iter, callback=None, force_scale=None, fixed=None,
@@ -25,8 +28,14 @@ def solve(system, X0, *, set_load, tol, max_iter, callback=None, force_scale=Non
     shape (N, 3) for the first load step at ``lam`` (default: ``X0``).
 
     Returns the result (the full-load one when continuation succeeds) and a dict with
-    ``load_steps`` (0 when plain Newton sufficed), ``plain_status`` and ``load``.
+    ``load_steps`` (0 when plain Newton sufficed), ``plain_status`` and ``load``. With load
+    steps, the result describes the whole solve (plain attempt and every step): ``nit``
+    and the iteration count in the message are the total, ``history`` has every
+    iteration, ``timing`` sums each phase over the runs (``total_s`` is the wall time of
+    the whole solve, ``plain_s`` that of the plain attempt), and ``n_factorizations`` and
+    ``n_corrected`` are the totals.
     """
+    t_start = time.perf_counter()
     kw = dict(callback=callback, force_scale=force_scale, fixed=fixed, linear_solver=linear_solver)
     set_load(1.0)
     # Plain Newton gets at most 60 iterations when continuation is on: a solve that has
@@ -42,11 +51,13 @@ def solve(system, X0, *, set_load, tol, max_iter, callback=None, force_scale=Non
     history = list(plain.history)
     nit = plain.nit
     steps, last = 0, plain
+    runs = [plain]
     while lam < 1.0 and steps < 64:
         target = min(1.0, lam + inc)
         set_load(target)
         start = X if start_for_load is None or lam > 0 else start_for_load(target)
         r = minimize(system, start, tol=tol, max_iter=max(40, max_iter // 4), **kw)
+        runs.append(r)
         steps += 1
         base = history[-1]["iteration"] if history else 0
         history += [dict(h, iteration=base + h["iteration"]) for h in r.history[1:]]
@@ -63,17 +74,52 @@ def solve(system, X0, *, set_load, tol, max_iter, callback=None, force_scale=Non
                 break
     set_load(1.0)
     info.update(load_steps=steps, load=lam)
+    timing = merged_timing(runs, t_start)
+    n_fact = sum(r.n_factorizations for r in runs)
+    n_corr = sum(r.n_corrected for r in runs)
+    plain_note = (f"plain Newton {plain.status} ({_headline(plain.message)}), so the "
+                  f"eigenstrain was ramped in {steps} load steps")
     if lam >= 1.0 and last.success:
-        msg = (f"{last.message}; plain Newton {plain.status} ({plain.message.split(';')[0]}), "
-               f"so the eigenstrain was ramped in {steps} load steps")
-        return replace(last, nit=nit, history=history, message=msg), info
+        msg = (f"{with_total(last.message, nit)}; {plain_note} "
+               f"({nit - plain.nit} of the {nit} iterations)")
+        return replace(last, message=msg, nit=nit, history=history, timing=timing,
+                       n_factorizations=n_fact, n_corrected=n_corr), info
     # honest failure: the best iterate at full load is the plain attempt's unless the
     # continuation reached full load
     best = plain if lam < 1.0 else last
     status = "cancelled" if last.status == "cancelled" else best.status
-    msg = (f"{best.message}; continuation reached only {lam:.3g} of the eigenstrain load in "
-           f"{steps} load steps")
-    res = replace(best, nit=nit, history=history, message=msg, status=status, success=False)
+    head = (f"cancelled after {nit} iterations at residual {best.residual:.2e}"
+            if status == "cancelled" else with_total(best.message, nit))
+    msg = (f"{head}; continuation reached only {lam:.3g} of the eigenstrain load in {steps} "
+           f"load steps ({nit} iterations in all)")
+    res = replace(best, message=msg, status=status, success=False, nit=nit, history=history,
+                  timing=timing, n_factorizations=n_fact, n_corrected=n_corr)
     if not np.all(np.isfinite(res.x)):  # pragma: no cover - minimize never returns these
         res = replace(res, x=np.asarray(X0, dtype=float))
     return res, info
+
+
+def _headline(message: str) -> str:
+    return message.split(";")[0]
+
+
+_COUNT = re.compile(r"^((?:converged to a stable equilibrium|converged) in |stalled after "
+                    r"|cancelled after )(\d+)( iterations)")
+
+
+def with_total(message: str, nit: int) -> str:
+    """``message`` of one Newton run with its iteration count replaced by ``nit``."""
+    return _COUNT.sub(lambda m: f"{m.group(1)}{nit}{m.group(3)}", message, count=1)
+
+
+def merged_timing(runs, t_start: float) -> dict:
+    """Each timing phase summed over ``runs``; ``total_s`` the wall time since ``t_start``,
+    ``plain_s`` the first (plain) run's total."""
+    out: dict = {}
+    for r in runs:
+        for k, v in r.timing.items():
+            if k != "total_s":
+                out[k] = out.get(k, 0.0) + float(v)
+    out["plain_s"] = float(runs[0].timing.get("total_s", 0.0))
+    out["total_s"] = time.perf_counter() - t_start
+    return out

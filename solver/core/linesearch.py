@@ -38,13 +38,38 @@ def backtrack(system: System, x: np.ndarray, p: np.ndarray, E0: float, slope: fl
         ``MAX_HALVINGS`` tried is accepted. A non-finite energy is a rejection (a
         barrier or an inverted element).
     """
+    found = backtrack_curve(system, x, p, None, E0, slope, flat_ok=flat_ok)
+    return None if found is None else found[:2]
+
+
+def backtrack_curve(system: System, x: np.ndarray, p: np.ndarray, q: np.ndarray | None,
+                    E0: float, slope: float, *, flat_ok: bool = False
+                    ) -> tuple[float, np.ndarray, bool] | None:
+    """:func:`backtrack` along the curve ``x + alpha p + alpha^2 q`` and the line
+    ``x + alpha p`` at once: at each trial length the lower of the two energies counts.
+
+    Both paths leave ``x`` with the slope ``p . g``, so the Armijo test is the same. With
+    ``q`` None this is :func:`backtrack`.
+
+    Returns
+    -------
+    (alpha, x_new, curved) or None
+        ``curved`` tells whether the curve was taken.
+    """
     alpha = 1.0
     P = p.reshape(-1, 3)
+    Q = None if q is None else q.reshape(-1, 3)
     for _ in range(MAX_HALVINGS):
         xt = x + alpha * P
         Et = system.energy(xt)
+        curved = False
+        if Q is not None:
+            xc = xt + (alpha * alpha) * Q
+            Ec = system.energy(xc)
+            if np.isfinite(Ec) and not Ec >= Et:  # also when the line's energy is NaN
+                xt, Et, curved = xc, Ec, True
         if np.isfinite(Et) and (Et <= E0 + ARMIJO_C1 * alpha * slope
                                 or (flat_ok and Et <= E0 + FLAT_RTOL * abs(E0))):
-            return alpha, xt
+            return alpha, xt, curved
         alpha *= 0.5
     return None

@@ -167,6 +167,21 @@ class System:
         """Total energy at ``X`` (n, 3)."""
         return self.assemble(X, order=0).energy
 
+    @property
+    def corrects_steps(self) -> bool:
+        """Some term implements :meth:`Term.remainder_force`."""
+        return any(type(t).remainder_force is not Term.remainder_force for t in self.terms)
+
+    def remainder_force(self, X, P) -> np.ndarray:
+        """Sum (n, 3) of the terms' :meth:`Term.remainder_force` along the step ``P``."""
+        X, P = self._check(X), np.asarray(P, dtype=float).reshape(self.n, 3)
+        F = np.zeros((self.n, 3))
+        for t in self.terms:
+            f = t.remainder_force(X, P)
+            if f is not None:
+                _add_rows(F, t.elements, f)
+        return F
+
     def gradient(self, X) -> np.ndarray:
         """Gradient (n, 3) at ``X``."""
         return self.assemble(X, order=1).gradient

@@ -10,7 +10,9 @@ from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
-XY = Annotated[list[float], Field(min_length=2, max_length=2)]
+#: numbers are strict on the wire (ints are fine, strings and Booleans are not)
+Num = Annotated[float, Field(strict=True)]
+XY = Annotated[list[Num], Field(min_length=2, max_length=2)]
 
 
 class _Model(BaseModel):
@@ -20,8 +22,8 @@ class _Model(BaseModel):
 class Gravity(_Model):
     """Self-weight from each ply's density, in real units (the scene's ``units``)."""
 
-    g: float = Field(default=9.81, ge=0, description="acceleration in m/s^2")
-    direction: Annotated[list[float], Field(min_length=3, max_length=3)] = [0.0, 0.0, -1.0]
+    g: Num = Field(default=9.81, ge=0, description="acceleration in m/s^2")
+    direction: Annotated[list[Num], Field(min_length=3, max_length=3)] = [0.0, 0.0, -1.0]
 
     @field_validator("direction")
     @classmethod
@@ -55,7 +57,7 @@ class Support(_Model):
 class Thermal(_Model):
     """A uniform temperature change; each ply strains by alpha1 / alpha2 times delta_T."""
 
-    delta_T: float = Field(description="kelvin; negative = cooling")
+    delta_T: Num = Field(description="kelvin; negative = cooling")
 
 
 class Ground(_Model):
@@ -64,7 +66,7 @@ class Ground(_Model):
     ``z`` defaults to just below the panel's start shape.
     """
 
-    z: float | None = None
+    z: Num | None = None
 
 
 class Effects(_Model):

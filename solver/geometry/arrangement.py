@@ -15,7 +15,7 @@ from shapely.geometry import LineString, Polygon
 from shapely.geometry.polygon import orient
 
 from ..scene.schema import PixelFibers, RegionFibers, Scene
-from .panel import DUPLICATE_TOL, dedupe, panel_polygon
+from .panel import DUPLICATE_TOL, dedupe, panel_polygon, span_of
 
 __all__ = ["arrangement", "cutter_lines", "hair", "pixel_border_lines", "ply_faces",
            "polygon_faces"]
@@ -31,7 +31,7 @@ def cutter_lines(fibers: RegionFibers, panel: Polygon) -> list[LineString | None
     None for a cutter with fewer than two distinct points."""
     eps = hair(panel)
     minx, miny, maxx, maxy = panel.bounds
-    tol = DUPLICATE_TOL * math.hypot(maxx - minx, maxy - miny)
+    tol = DUPLICATE_TOL * span_of(np.array([[minx, miny], [maxx, maxy]]))  # no overflow
     lines: list[LineString | None] = []
     for c in fibers.cutters:
         pts = dedupe(c, tol)
@@ -144,14 +144,16 @@ def ply_faces(scene: Scene, p: int, panel: Polygon | None = None) -> list[Polygo
     return polygon_faces(panel, cutter_lines(fibers, panel))
 
 
-def arrangement(scene: Scene, simplify: float = 0.0, grid: float = 0.0) -> tuple[Polygon, list[Polygon]]:
+def arrangement(scene: Scene, simplify: float = 0.0, grid: float = 0.0,
+                panel: Polygon | None = None) -> tuple[Polygon, list[Polygon]]:
     """The panel polygon and the faces of the arrangement of every ply's region boundaries.
 
     ``simplify``: tolerance for thinning densely sampled curves
     (see :func:`polygon_faces`); 0 keeps every point. ``grid``: snap-rounding
-    precision (0: exact floating-point noding). ``scene`` is a parsed :class:`Scene`.
+    precision (0: exact floating-point noding). ``scene`` is a parsed :class:`Scene`;
+    ``panel`` its :func:`panel_polygon` if the caller has it already.
     """
-    panel = panel_polygon(scene)
+    panel = panel_polygon(scene) if panel is None else panel
     lines: list[LineString] = []
     for ply in scene.plies:
         fib = ply.fibers

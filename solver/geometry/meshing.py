@@ -58,6 +58,7 @@ from shapely.geometry import LineString, Polygon
 
 from ..scene.checks import parse_scene
 from ..scene.errors import SceneError
+from ..scene.limits import SceneTooLarge
 from ..scene.schema import Scene
 from .arrangement import arrangement, cutter_lines
 from .panel import panel_polygon
@@ -95,6 +96,21 @@ FEATURE_TOL = 1e-9
 SNAP_GRID = 1e-8
 #: The vertex estimate of a panel too large to count (over any limit).
 UNCOUNTABLE = 10**18
+#: :func:`estimate_vertices` stops counting here when it is given no limit.
+COUNT_CAP = 200_000
+#: The cheap count (area and curve lengths) is at most 1.25 times the real count on the
+#: random scenes (it misses small features, so it can be far below): a scene whose cheap
+#: count times this is over the limit is over it without building any geometry.
+CHEAP_MARGIN = 0.8
+#: Calibration of :func:`estimate_vertices` for Triangle's random meshes (the default
+#: pattern): vertices per equilateral triangle of edge h in a feature-mesh triangle, and
+#: per h of its boundary edges. Fitted as an upper bound on 270 random scenes of
+#: tests/validation/random_scenes.py (the smallest factors never below the real count,
+#: which put the median at 1.14), then checked on others.
+K_AREA, K_EDGE = 1.3, 1.5
+#: Lattice meshes lay out a lattice over the panel's bounding box (a square about its
+#: centre for seeded ones) first: more than this many times the vertex limit is refused.
+LATTICE_FACTOR = 20
 #: Jitter of the lattice used by "random" meshes with a seed > 0, as a fraction of h.
 JITTER = 0.25
 
@@ -144,8 +160,11 @@ def _as_scene(scene) -> Scene:
 
 def narrowest_width(panel: Polygon) -> float:
     """Short side of the panel's minimum rotated rectangle."""
-    with np.errstate(all="ignore"):
-        rect = shapely.minimum_rotated_rectangle(panel)
+    try:
+        with np.errstate(all="ignore"):
+            rect = shapely.minimum_rotated_rectangle(panel)
+    except shapely.errors.GEOSException:  # coordinates near 1e308 overflow inside GEOS
+        return 0.0
     if rect.geom_type != "Polygon":  # degenerate
         return 0.0
     c = np.asarray(rect.exterior.coords)
@@ -178,7 +197,9 @@ def target_size(scene) -> float:
 
 
 def _pixel_borders(angles, panel: Polygon):
-    """Length of the pixel borders between different angles, and the grid nodes on them."""
+    """Length of the pixel borders between different angles, the grid nodes where they
+    meet (three or more border segments, or a border and the box's edge: nodes that every
+    mesh keeps), and the smaller pixel side."""
     a = np.asarray(angles, dtype=float)
     R, C = a.shape
     minx, miny, maxx, maxy = panel.bounds
@@ -186,41 +207,111 @@ def _pixel_borders(angles, panel: Polygon):
     v = a[:, 1:] != a[:, :-1]  # (R, C-1): vertical border segments
     hz = a[1:, :] != a[:-1, :]  # (R-1, C): horizontal ones
     length = v.sum() * dy + hz.sum() * dx
-    nodes = np.zeros((R + 1, C + 1), dtype=bool)
+    degree = np.zeros((R + 1, C + 1), dtype=np.int64)
     r, c = np.nonzero(v)
-    nodes[r, c + 1] = True
-    nodes[r + 1, c + 1] = True
+    np.add.at(degree, (r, c + 1), 1)
+    np.add.at(degree, (r + 1, c + 1), 1)
     r, c = np.nonzero(hz)
-    nodes[r + 1, c] = True
-    nodes[r + 1, c + 1] = True
+    np.add.at(degree, (r + 1, c), 1)
+    np.add.at(degree, (r + 1, c + 1), 1)
+    edge = np.zeros_like(degree, dtype=bool)
+    edge[[0, -1], :] = True
+    edge[:, [0, -1]] = True
+    nodes = (degree >= 3) | (edge & (degree >= 1))
     return float(length), int(nodes.sum()), min(dx, dy)
 
 
-def estimate_vertices(scene) -> int:
-    """Vertex count the mesh will have, roughly (within a factor 2), without meshing.
+def estimate_vertices(scene, *, limit: int | None = None) -> int:
+    """An upper bound of the mesh's vertex count, without meshing it.
 
-    Area term 2 A / (sqrt(3) h^2) (an equilateral mesh of edge h), plus the vertices on the
-    outline, on cutters and on pixel borders (about one per h of their length); where pixels
-    are smaller than h, at least one vertex per pixel-border grid node.
+    The mesh's size follows its size field: h in the open, finer near small features
+    (short segments, points or curves close together, tiny holes, narrow necks, sharp
+    angles between cutters). The bound integrates it in two steps:
+
+    1. a cheap count from the panel's area and the lengths of its curves alone (the area
+       term 2 A / (sqrt(3) h^2) of an equilateral mesh of edge h, plus the curves and the
+       pixel-border nodes finer than h): if even :data:`CHEAP_MARGIN` times it is over
+       ``limit``, it is returned at once (no geometry is built);
+    2. else, for Triangle's random meshes (the default pattern, seed 0), the *feature
+       mesh*: Triangle's quality mesh of the same conforming input as :func:`build_mesh`
+       (the arrangement of every region border, thinned the same way, and the supports)
+       with no area bound, whose triangles are as small as the features make them and no
+       smaller. Each of its triangles counts as :data:`K_AREA` times the vertices an
+       equilateral mesh of edge h puts in it, or half a vertex if it is smaller (a
+       triangulation has about half a vertex per triangle), each boundary edge as
+       :data:`K_EDGE` times its length in h: the size field min(h, feature size)
+       integrated. Lattice meshes ("regular", or a seed > 0), whose quality refinement
+       around the cut lattice varies too much for a formula, are counted exactly: the
+       mesher's own Triangle run, capped at ``limit`` added points (cheap for small
+       meshes; the cost of meshing for big ones).
+
+    Measured on random scenes (plates, ribbons, freeform outlines with holes, many tiny
+    holes, pixels, cutters, supports; sizes from fine to far beyond the panel): never below
+    the real count; for random meshes a median of about 1.15 times it and rarely over 2x
+    (tests/validation/test_vertex_estimate.py).
+
+    ``limit`` (default :data:`COUNT_CAP`) is where counting stops: a scene over it gets a
+    number over it (the cheap count, or ``limit`` + 1 when the feature mesh alone needs
+    more), which is all a limit check needs. Supports are taken from
+    ``scene.effects.supports``.
 
     Total: it never raises for a parsed scene. Sizes so extreme that the arithmetic fails
     (float overflow, or GEOS refusing coordinates near 1e308) count as :data:`UNCOUNTABLE`
     vertices, over any limit.
     """
     scene = _as_scene(scene)
+    cap = COUNT_CAP if limit is None else max(1, int(limit))
     try:
-        return _estimate_vertices(scene)
+        return _estimate_vertices(scene, cap)
     except Exception:  # shapely.errors.GEOSException, OverflowError, ZeroDivisionError, ...
         return UNCOUNTABLE
 
 
-def _estimate_vertices(scene: Scene) -> int:
-    panel = panel_polygon(scene)
+def _supports(scene: Scene) -> tuple[np.ndarray, list]:
+    """Support points (k, 2) and segments of a scene (what the supports effect meshes)."""
+    pts: list = []
+    segs: list = []
+    for sup in scene.effects.supports or []:
+        if sup.points is not None:
+            pts += [tuple(p) for p in sup.points]
+        elif sup.segment is not None:
+            segs.append((tuple(sup.segment[0]), tuple(sup.segment[1])))
+    return np.asarray(pts, dtype=float).reshape(-1, 2), segs
+
+
+def _estimate_vertices(scene: Scene, cap: int, inp: _MeshInput | None = None,
+                       extra=None, cheap_only: bool = False) -> int:
+    panel = panel_polygon(scene) if inp is None else inp.panel
     h = _target_size(scene, panel)
+    points, segments = _supports(scene) if extra is None else extra
+    cheap = _cheap_count(scene, panel, h, points, segments)
+    if not math.isfinite(cheap) or cheap >= UNCOUNTABLE:
+        return UNCOUNTABLE
+    if CHEAP_MARGIN * cheap > cap:  # surely over: the cheap count is never that far above
+        return int(math.ceil(cheap))
+    if cheap_only:
+        return 0  # inconclusive
+    if inp is None:
+        inp = _mesh_input(scene, h, points, segments, panel=panel)
+    if scene.mesh.pattern == "regular" or scene.mesh.seed > 0:
+        n = _lattice_count(scene, inp, h, cap)  # exact
+    else:
+        n = _feature_count(inp, h, cap)
+        n = None if n is None else max(n, cheap)
+    if n is None:
+        return cap + 1
+    return int(math.ceil(n)) if math.isfinite(n) and n < UNCOUNTABLE else UNCOUNTABLE
+
+
+def _cheap_count(scene: Scene, panel: Polygon, h: float, points, segments) -> float:
+    """Vertices from the area and the curves' lengths alone (no geometry built): about the
+    real count of a panel without small features, and below the count of one with them."""
+    if not h > 0:
+        return math.inf
     with np.errstate(all="ignore"):
-        rel = math.sqrt(panel.area) / h if h > 0 else math.inf  # no overflow for tiny h
+        rel = math.sqrt(panel.area) / h  # no overflow for tiny h
     n_area = 2.0 / math.sqrt(3.0) * rel * rel if rel < 1e9 else math.inf
-    n_line = 0.5 * panel.length / h if h > 0 else math.inf
+    n_line = 0.5 * panel.length / h
     n_nodes = 0.0
     fill = panel.area / max(shapely.box(*panel.bounds).area, 1e-300)
     for ply in scene.plies:
@@ -234,8 +325,49 @@ def _estimate_vertices(scene: Scene) -> int:
             n_line += 0.5 * fill * length / h
             if cell < h:
                 n_nodes += fill * nodes
-    n = max(n_area + n_line, n_nodes + n_line) + 3
-    return int(math.ceil(n)) if math.isfinite(n) and n < UNCOUNTABLE else UNCOUNTABLE
+    n_line += len(points) + sum(math.dist(a, b) for a, b in segments) / h
+    return max(n_area + n_line, n_nodes + n_line) + 3
+
+
+def _feature_count(inp: _MeshInput, h: float, cap: int) -> float | None:
+    """The size-field integral of :func:`estimate_vertices` (step 2); None if the feature
+    mesh needs more than ``cap`` vertices."""
+    verts, segs = _flush(inp.verts / h, inp.segs)  # in units of h, as build_mesh does
+    tri_in: dict = {"vertices": verts, "segments": segs}
+    holes = _hole_points(inp)
+    if len(holes):
+        tri_in["holes"] = holes / h
+    out = triangle.triangulate(tri_in, f"pq{MIN_ANGLE}S{cap}Q")
+    V = np.asarray(out["vertices"], dtype=float)
+    if len(V) >= len(verts) + cap:
+        return None
+    T = np.asarray(out["triangles"], dtype=np.int64)
+    p = V[T]
+    d1, d2 = p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]
+    area = 0.5 * np.abs(d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0])  # in h^2
+    n_tri = np.maximum(0.5, K_AREA * area / (2.0 * _EQ)).sum()
+    e = np.sort(np.concatenate([T[:, [0, 1]], T[:, [1, 2]], T[:, [2, 0]]]), axis=1)
+    key, cnt = np.unique(e[:, 0] * len(V) + e[:, 1], return_counts=True)  # 1-D: fast
+    b = key[cnt == 1]
+    ell = np.hypot(*(V[b // len(V)] - V[b % len(V)]).T)
+    n_bnd = 0.5 * np.maximum(1.0, K_EDGE * ell).sum()
+    return float(n_tri + n_bnd + 3)
+
+
+def _lattice_count(scene: Scene, inp: _MeshInput, h: float, cap: int) -> float | None:
+    """The exact vertex count of a lattice mesh (the mesher's own Triangle run, with at
+    most ``cap`` added points); None if it is over ``cap``."""
+    try:
+        _check_lattice(inp.panel, h, scene, cap)
+    except SceneTooLarge:
+        return None
+    verts, segs = _lattice_input(inp, h, scene)
+    if len(verts) > cap:
+        return None
+    out, _ = _triangulate(inp, verts, segs, h, steiner=cap)
+    if len(out["vertices"]) >= len(verts) + cap:
+        return None
+    return float(len(np.unique(out["triangles"])))  # the used ones, as build_mesh keeps
 
 
 def _pslg(faces: list[Polygon]):
@@ -369,29 +501,83 @@ def _with_constraints(faces, panel, points, segments):
     return verts, e
 
 
-def build_mesh(scene, *, max_vertices: int = 200_000, extra_points=None,
-               extra_segments=None) -> PanelMesh:
-    """Mesh the panel (see the module doc). ``scene``: a :class:`Scene` or a scene dict.
+def _triangulate(inp: _MeshInput, verts: np.ndarray, segs: np.ndarray, h: float,
+                 steiner: int) -> tuple[dict, float]:
+    """Triangle's quality mesh of the PSLG (verts, segs) of ``inp``'s faces, target size h,
+    at most ``steiner`` added points; its output (in units of the returned scale)."""
+    max_area = AREA_FACTOR * _EQ * h * h
+    # Triangle works on coordinates in units of the target edge size h, so the same panel
+    # drawn in mm or in m gives Triangle the same numbers and switches, hence the same
+    # mesh in proportion (unit invariance; outline points come back to within an ulp).
+    # Magnitudes below 2^-100 are flushed to 0: Triangle's exact predicates assume no
+    # underflow, and subnormal input can crash it.
+    scale = float(h) if h > 0 else 2.0 ** math.ceil(
+        math.log2(max(float(np.abs(verts).max()), 1e-300)))
+    verts, segs = _flush(verts / scale, segs)
+    seeds = np.array(
+        [[*f.representative_point().coords[0], i, max_area] for i, f in enumerate(inp.faces)],
+        dtype=float,
+    )
+    seeds[:, :2] /= scale
+    seeds[:, 3] /= scale * scale
+    tri_in = {"vertices": verts, "segments": segs, "regions": seeds}
+    holes = _hole_points(inp)
+    if len(holes):
+        tri_in["holes"] = holes / scale
+    switches = f"pq{MIN_ANGLE}Aa{_fmt(max_area / (scale * scale))}S{steiner}Q"
+    return triangle.triangulate(tri_in, switches), scale
 
-    ``extra_points`` (k, 2) and ``extra_segments`` [((x0, y0), (x1, y1)), ...] become mesh
-    vertices and chains of mesh edges (used for supports); they do not split regions.
 
-    Raises :class:`SceneError` at ``("mesh",)`` if :func:`estimate_vertices` exceeds
-    ``max_vertices`` (before any meshing), or if Triangle needs more than that anyway (it
-    is capped through its Steiner-point limit).
-    """
-    scene = _as_scene(scene)
-    est = estimate_vertices(scene)
-    if est > max_vertices:
-        raise SceneError(
+def _check_lattice(panel: Polygon, h: float, scene: Scene, max_vertices: int) -> None:
+    """Refuse a lattice mesh whose lattice (laid out over the bounding box) is far over the
+    limit: its memory, not its vertices, would be the problem."""
+    random = scene.mesh.pattern == "random"
+    n_lattice = _lattice_size(panel, h, random)
+    if n_lattice > LATTICE_FACTOR * max_vertices:
+        what = "a seeded random mesh (mesh.seed > 0)" if random else "a regular mesh"
+        raise SceneTooLarge(
             ("mesh",),
-            f"The mesh would have {'about ' + format(est, ',') if est < 10**18 else 'over 10^18'}"
-            f" vertices, more than the limit of "
-            f"{max_vertices:,}; choose a coarser mesh (a larger mesh.size, or the preset "
-            "'preview' or 'default') or fewer pixels.",
-        )
-    h = target_size(scene)
-    panel, faces = arrangement(scene, simplify=SIMPLIFY * h)
+            f"For {what} of this panel the mesher would lay out a lattice of about "
+            f"{n_lattice:,.0f} points over its bounding box, far more than the "
+            f"{max_vertices:,} vertices allowed (the panel fills little of that box); use "
+            "mesh.seed 0 and the pattern 'random', or a coarser mesh.",
+            what="vertices", count=int(min(n_lattice, UNCOUNTABLE)), limit=max_vertices)
+
+
+def _lattice_input(inp: _MeshInput, h: float, scene: Scene) -> tuple[np.ndarray, np.ndarray]:
+    """The PSLG of a lattice mesh: boundaries subdivided at h, the lattice inside."""
+    verts, segs = _subdivide(inp.verts, inp.segs, h)
+    rng = np.random.default_rng(scene.mesh.seed) if scene.mesh.pattern == "random" else None
+    inner = _interior_points(inp.panel, verts, segs, h, rng)
+    return (np.concatenate([verts, inner]) if len(inner) else verts), segs
+
+
+def _lattice_size(panel: Polygon, h: float, rotated: bool) -> float:
+    """Points :func:`_lattice` lays out (before keeping those in the panel)."""
+    minx, miny, maxx, maxy = panel.bounds
+    if rotated:
+        r = 0.5 * math.hypot(maxx - minx, maxy - miny) + h
+        minx, maxx, miny, maxy = -r, r, -r, r
+    dy = h * math.sqrt(3.0) / 2.0
+    return ((maxx - minx) / h + 4.0) * ((maxy - miny) / dy + 4.0)
+
+
+@dataclass
+class _MeshInput:
+    """What Triangle meshes: the arrangement's faces and their PSLG (plus constraints)."""
+
+    panel: Polygon
+    faces: list
+    verts: np.ndarray  # (k, 2)
+    segs: np.ndarray  # (s, 2) int
+    has_extra: bool
+    n_points: int = 0  # isolated constraint points (supports)
+
+
+def _mesh_input(scene: Scene, h: float, extra_points=None, extra_segments=None,
+                panel: Polygon | None = None) -> _MeshInput:
+    """The conforming input of the mesh of target size h (see the module doc)."""
+    panel, faces = arrangement(scene, simplify=SIMPLIFY * h, panel=panel)
     if not faces:  # pragma: no cover - validate_geometry rejects such panels
         raise SceneError(("surface",), "The panel has no area to mesh.")
     verts, segs = _pslg(faces)
@@ -400,53 +586,146 @@ def build_mesh(scene, *, max_vertices: int = 200_000, extra_points=None,
         # points or curves a hair apart (a closing point off by rounding noise, a vertex
         # nearly on another edge): snap-round the drawing to a fine grid, which merges them
         grid = 2.0 ** math.ceil(math.log2(SNAP_GRID * diag))
-        panel, faces = arrangement(scene, simplify=SIMPLIFY * h, grid=grid)
+        panel, faces = arrangement(scene, simplify=SIMPLIFY * h, grid=grid, panel=panel)
         verts, segs = _pslg(faces)
-    has_extra = (extra_points is not None and len(extra_points)) or bool(extra_segments)
+    has_extra = bool((extra_points is not None and len(extra_points)) or extra_segments)
     if has_extra:
         verts, segs = _with_constraints(faces, panel, extra_points if extra_points is not None
                                         else [], extra_segments or [])
-    max_area = AREA_FACTOR * _EQ * h * h
-    pattern, seed = scene.mesh.pattern, scene.mesh.seed
-    if pattern == "regular" or seed > 0:
-        verts, segs = _subdivide(verts, segs, h)
-        rng = np.random.default_rng(seed) if pattern == "random" else None
-        inner = _interior_points(panel, verts, segs, h, rng)
-        verts = np.concatenate([verts, inner]) if len(inner) else verts
-    if len(verts) > max_vertices:
-        raise SceneError(
-            ("mesh",),
-            f"The mesh needs more than {max_vertices:,} vertices; choose a coarser mesh.",
-        )
-    # Triangle may add up to max_vertices points: if it needs all of them, the mesh is over
-    # the limit (and Triangle stopped early); a mesh within the limit was never cut short.
-    steiner = max_vertices
-    # Triangle works on coordinates in units of the target edge size h, so the same panel
-    # drawn in mm or in m gives Triangle the same numbers and switches, hence the same
-    # mesh in proportion (unit invariance; outline points come back to within an ulp).
-    # Magnitudes below 2^-100 are flushed to 0: Triangle's exact predicates assume no
-    # underflow, and subnormal input can crash it.
-    scale = float(h) if h > 0 else 2.0 ** math.ceil(
-        math.log2(max(float(np.abs(verts).max()), 1e-300)))
-    verts_in = verts
-    verts, segs = _flush(verts / scale, segs)
-    seeds = np.array(
-        [[*f.representative_point().coords[0], i, max_area] for i, f in enumerate(faces)],
-        dtype=float,
-    )
-    seeds[:, :2] /= scale
-    seeds[:, 3] /= scale * scale
-    tri_in = {"vertices": verts, "segments": segs, "regions": seeds}
-    # one point inside each hole of the meshed faces (thinned holes included)
+        if len(cKDTree(verts).query_pairs(FEATURE_TOL * diag, output_type="ndarray")):
+            # support points a hair apart (or from the drawing): snap them together
+            grid = 2.0 ** math.ceil(math.log2(SNAP_GRID * diag))
+            verts, inv = np.unique(np.round(verts / grid) * grid, axis=0, return_inverse=True)
+            segs = np.sort(inv.reshape(-1)[segs], axis=1)
+            segs = np.unique(segs[segs[:, 0] != segs[:, 1]], axis=0)
+    n_points = len(extra_points) if extra_points is not None else 0
+    return _MeshInput(panel, faces, verts, segs, has_extra, n_points)
+
+
+def _hole_points(inp: _MeshInput) -> np.ndarray:
+    """One point inside each hole of the meshed faces (thinned holes included), (k, 2)."""
     holes = []
-    if len(panel.interiors):
-        covered = shapely.union_all(np.array(faces, dtype=object))
+    if len(inp.panel.interiors):
+        covered = shapely.union_all(np.array(inp.faces, dtype=object))
         for part in shapely.get_parts(covered):
             holes += [Polygon(r).representative_point().coords[0] for r in part.interiors]
-    if holes:
-        tri_in["holes"] = np.asarray(holes, dtype=float) / scale
-    switches = f"pq{MIN_ANGLE}Aa{_fmt(max_area / (scale * scale))}S{steiner}Q"
-    out = triangle.triangulate(tri_in, switches)
+    return np.asarray(holes, dtype=float).reshape(-1, 2)
+
+
+def too_many_vertices(scene, est: int, limit: int, *, sync: bool = False) -> str:
+    """The sentence refusing a mesh of ``est`` estimated vertices over ``limit``: it says
+    what is actually too large, and which coarser mesh (if any) would fit."""
+    scene = _as_scene(scene)
+    about = ("an uncountable number of" if est >= UNCOUNTABLE else
+             f"over {limit:,}" if est == limit + 1 else f"about {est:,}")
+    head = f"The mesh would have {about} vertices, more than the limit of {limit:,}"
+    if sync:
+        return (f"{head} for synchronous solves; submit the scene to /v1/jobs instead "
+                "(POST /v1/jobs), or choose a coarser mesh.")
+    coarsest = _coarsest(scene, limit)
+    if coarsest is None:
+        return (f"{head}, and no mesh of this panel fits: even the coarsest one would have "
+                f"more. {_what_is_large(scene)}")
+    spec, n = coarsest
+    return f"{head}; choose a coarser mesh: {spec} gives about {n:,} vertices."
+
+
+def _with_mesh(scene: Scene, **mesh) -> Scene:
+    return scene.model_copy(update={"mesh": scene.mesh.model_copy(update=mesh)})
+
+
+def _coarsest(scene: Scene, limit: int) -> tuple[str, int] | None:
+    """A coarser mesh spec within ``limit`` (its description and estimate), or None."""
+    tries = []
+    for preset in ("default", "preview"):
+        if scene.mesh.preset in (None, "accurate") or (scene.mesh.preset == "default"
+                                                       and preset == "preview"):
+            tries.append((f"the preset '{preset}'", _with_mesh(scene, preset=preset, size=None)))
+    panel = panel_polygon(scene)
+    h = _target_size(scene, panel)
+    diag = _diagonal(panel)
+    for f in (2.0, 4.0, 16.0, 256.0, math.inf):
+        size = min(h * f, diag)
+        if size > h and math.isfinite(size):
+            tries.append((f"mesh.size {size:.3g}", _with_mesh(scene, preset=None, size=size)))
+    for text, sc in tries:
+        n = estimate_vertices(sc, limit=limit)
+        if n <= limit:
+            return text, n
+    return None
+
+
+def _what_is_large(scene: Scene) -> str:
+    """Why even the coarsest mesh is too large: the panel's proportions, its size, or its
+    small features."""
+    panel = panel_polygon(scene)
+    minx, miny, maxx, maxy = panel.bounds
+    with np.errstate(all="ignore"):
+        sides = sorted([0.5 * maxx - 0.5 * minx, 0.5 * maxy - 0.5 * miny])
+        w = narrowest_width(panel)
+        w = w if 0 < w <= 2 * sides[0] else 2 * sides[0]
+        ratio = 2 * sides[1] / w if w > 0 else math.inf
+    if ratio > 1e3:
+        return (f"The panel is too large for any mesh at its size ratio: it is about "
+                f"{ratio:.3g} times longer than it is wide, and every mesh needs a few "
+                "elements across its width; check the dimensions and the units.")
+    if not (math.isfinite(panel.area) and math.isfinite(_diagonal(panel))):
+        return "The panel is too large to compute with; check the units and the coordinates."
+    return ("Its small features force a fine mesh: tiny holes, short or nearly touching "
+            "segments, cutters close together or at sharp angles, or fine pixels; "
+            "simplify them or leave out those smaller than the mesh.")
+
+
+def build_mesh(scene, *, max_vertices: int = 200_000, extra_points=None,
+               extra_segments=None) -> PanelMesh:
+    """Mesh the panel (see the module doc). ``scene``: a :class:`Scene` or a scene dict.
+
+    ``extra_points`` (k, 2) and ``extra_segments`` [((x0, y0), (x1, y1)), ...] become mesh
+    vertices and chains of mesh edges (used for supports); they do not split regions.
+
+    Raises :class:`SceneError` at ``("mesh",)`` if :func:`estimate_vertices` exceeds
+    ``max_vertices`` (the cheap part before any geometry, the rest before Triangle runs),
+    or if Triangle needs more than that anyway (it is capped through its Steiner-point
+    limit).
+    """
+    scene = _as_scene(scene)
+    h = target_size(scene)
+    extra = (np.asarray(extra_points if extra_points is not None else [], dtype=float)
+             .reshape(-1, 2), list(extra_segments or []))
+
+    def refuse(est):
+        return SceneTooLarge(("mesh",), too_many_vertices(scene, est, max_vertices),
+                             what="vertices", count=est, limit=max_vertices)
+
+    try:
+        est = _estimate_vertices(scene, max_vertices, extra=extra, inp=None,
+                                 cheap_only=True)
+    except Exception:
+        est = UNCOUNTABLE
+    if est > max_vertices:
+        raise refuse(est)
+    inp = _mesh_input(scene, h, *extra)
+    if scene.mesh.pattern == "random" and scene.mesh.seed == 0:
+        # (a lattice mesh's count is exact only by meshing it: its Triangle run below has
+        # the limit as its Steiner cap, which checks it as well)
+        try:
+            est = _estimate_vertices(scene, max_vertices, extra=extra, inp=inp)
+        except Exception:
+            est = UNCOUNTABLE
+        if est > max_vertices:
+            raise refuse(est)
+    panel, faces, verts, segs, has_extra = (inp.panel, inp.faces, inp.verts, inp.segs,
+                                            inp.has_extra)
+    pattern, seed = scene.mesh.pattern, scene.mesh.seed
+    if pattern == "regular" or seed > 0:
+        _check_lattice(panel, h, scene, max_vertices)
+        verts, segs = _lattice_input(inp, h, scene)
+    if len(verts) > max_vertices:
+        raise refuse(max_vertices + 1)
+    # Triangle may add up to max_vertices points: if it needs all of them, the mesh is over
+    # the limit (and Triangle stopped early); a mesh within the limit was never cut short.
+    out, scale = _triangulate(inp, verts, segs, h, steiner=max_vertices)
+    verts_in = verts
     V = np.asarray(out["vertices"], dtype=float) * scale
     # put the input points back exactly (undo the ulp noise of the scaling)
     dist, near = cKDTree(verts_in).query(V, distance_upper_bound=1e-9 * scale)
@@ -458,13 +737,8 @@ def build_mesh(scene, *, max_vertices: int = 200_000, extra_points=None,
         cen = V[T].mean(axis=1)
         for i, f in enumerate(faces):
             attr[shapely.contains_xy(f, cen[:, 0], cen[:, 1])] = i
-    if len(V) > max_vertices:
-        raise SceneError(
-            ("mesh",),
-            f"The mesh needs more than {max_vertices:,} vertices (small features or sharp "
-            "angles between cutters force a fine mesh); choose a coarser mesh or simplify "
-            "the cutters.",
-        )
+    if len(V) > max_vertices:  # Triangle stopped at its cap
+        raise refuse(max_vertices + 1)
     # drop unused vertices (none expected), keeping order
     used = np.zeros(len(V), dtype=bool)
     used[T.ravel()] = True

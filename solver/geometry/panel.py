@@ -19,7 +19,7 @@ from ..scene.errors import SceneError
 from ..scene.schema import Scene
 
 __all__ = ["DUPLICATE_TOL", "check_ring", "dedupe", "distinct_ring", "fmt_xy", "panel_polygon",
-           "surface_polygon"]
+           "diagonal", "span_of", "surface_polygon"]
 
 
 #: Points closer than this fraction of a curve's span (outline, hole) or of the panel's
@@ -38,11 +38,33 @@ def dedupe(points, tol: float) -> list[tuple[float, float]]:
     return out
 
 
+def span_of(xy: np.ndarray) -> float:
+    """The larger side of the bounding box of points (k, 2), as a finite number.
+
+    max - min overflows to infinity for coordinates near +-1e308; the difference is taken
+    at half scale, and where even that does not fit, the largest finite float is returned
+    (tolerances derived from it stay finite).
+    """
+    if len(xy) == 0:
+        return 0.0
+    with np.errstate(all="ignore"):
+        half = float(np.max(0.5 * xy.max(axis=0) - 0.5 * xy.min(axis=0)))
+    return 2.0 * half if half < 0.5 * np.finfo(float).max else float(np.finfo(float).max)
+
+
+def diagonal(bounds) -> float:
+    """Diagonal of a bounding box (minx, miny, maxx, maxy), finite even for +-1e308 (then
+    the largest float)."""
+    minx, miny, maxx, maxy = bounds
+    with np.errstate(all="ignore"):
+        d = 2.0 * math.hypot(0.5 * maxx - 0.5 * minx, 0.5 * maxy - 0.5 * miny)
+    return d if math.isfinite(d) else float(np.finfo(float).max)
+
+
 def distinct_ring(points) -> list[tuple[float, float]]:
     """A ring's points without (near-)repeats of consecutive points, without the closing point."""
     xy = np.asarray(points, dtype=float).reshape(-1, 2)
-    span = float(np.ptp(xy, axis=0).max()) if len(xy) else 0.0
-    tol = DUPLICATE_TOL * span
+    tol = DUPLICATE_TOL * span_of(xy)
     out = dedupe(points, tol)
     while len(out) > 1 and math.hypot(out[0][0] - out[-1][0], out[0][1] - out[-1][1]) <= tol:
         out.pop()
@@ -63,16 +85,16 @@ def check_ring(points, path, what: str) -> Polygon:
             f"The {what} needs at least 3 distinct points to enclose an area; it has {n_distinct}.",
         )
     xy = np.asarray(pts)
-    span = float(np.ptp(xy, axis=0).max())
+    span = span_of(xy)
     with np.errstate(all="ignore"):  # area in units of span^2: no overflow for huge outlines
-        hull = shapely.MultiPoint((xy - xy.min(axis=0)) / span).convex_hull
+        hull = shapely.MultiPoint(xy / span - xy.min(axis=0) / span).convex_hull
     if not hull.area > 1e-12:
         raise SceneError(path, f"The {what} encloses no area: all its points lie on one line.")
-    ring = LinearRing(pts)
+    ring = LinearRing(xy)  # from the array: much faster than from tuples
     with np.errstate(all="ignore"):
         simple = ring.is_simple
     if not simple:
-        poly = Polygon(pts)
+        poly = Polygon(xy)
         where = ""
         m = re.search(r"\[([-+0-9.eE]+) ([-+0-9.eE]+)\]", shapely.validation.explain_validity(poly))
         if m:
@@ -82,7 +104,7 @@ def check_ring(points, path, what: str) -> Polygon:
             f"The {what} crosses itself{where}; draw it as a simple closed curve "
             "(no bow-tie or loop).",
         )
-    poly = orient(Polygon(pts), 1.0)
+    poly = orient(Polygon(xy), 1.0)
     if not poly.is_valid:
         raise SceneError(path, f"The {what} is not a valid polygon with a positive area.")
     return poly
@@ -105,12 +127,15 @@ def surface_polygon(surface, check: bool) -> Polygon:
                     f"Hole {i} is not strictly inside the outline: it crosses, touches or lies "
                     "outside it.",
                 )
-            for j in range(i):
-                if h.intersects(holes[j]):
-                    raise SceneError(
-                        ("surface", "holes", i),
-                        f"Hole {i} overlaps or touches hole {j}; holes must be apart.",
-                    )
+        if len(holes) > 1:  # pairs that touch, through a tree: O(n log n), not O(n^2)
+            a, b = shapely.STRtree(holes).query(holes, predicate="intersects")
+            pairs = [(int(i), int(j)) for i, j in zip(a, b, strict=True) if j < i]
+            if pairs:
+                i, j = min(pairs)
+                raise SceneError(
+                    ("surface", "holes", i),
+                    f"Hole {i} overlaps or touches hole {j}; holes must be apart.",
+                )
         poly = Polygon(shell.exterior.coords, [h.exterior.coords for h in holes])
     else:
         poly = Polygon(distinct_ring(surface.boundary), [distinct_ring(h) for h in surface.holes])

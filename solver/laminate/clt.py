@@ -111,32 +111,66 @@ def laminate(*, thickness, Q, angle, eigenstrain) -> Laminate:
     angle : (P, m) fiber angle in radians from the reference x axis (CCW).
     eigenstrain : (P, m, 3) Green eigenstrain of each ply in its material frame,
         engineering Voigt (e11 along the fiber, e22 across, 2 e12).
+
+    Scale-free: each face's stack is reduced in units of its own laminate thickness H and
+    modulus scale E0 (the largest entry of its plies' reduced stiffnesses), i.e. with the
+    dimensionless height zeta = z / H and stiffness Qbar / E0, so the 6 x 6 system that
+    gives the natural state has O(1) entries whatever the units and magnitudes (a 1e-12 cm
+    laminate or moduli of 1e-6 MPa are as well conditioned as 0.2 cm and 1e5 MPa); the
+    results are scaled back: A = E0 H a, B = E0 H^2 b, D = E0 H^3 d, K* = k* / H.
     """
     h = np.asarray(thickness, dtype=float)
     P, m = h.shape
+    Q = np.asarray(Q, dtype=float)
+    angle = np.asarray(angle, dtype=float)
+    eig = np.asarray(eigenstrain, dtype=float)
     H = h.sum(axis=0)
     z = np.concatenate([np.zeros((1, m)), np.cumsum(h, axis=0)], axis=0) - 0.5 * H
-    Qbar = rotate_stiffness(np.asarray(Q, dtype=float), np.asarray(angle, dtype=float))
-    e_ref = rotate_strain_to_reference(np.asarray(eigenstrain, dtype=float), angle)
-    z0, z1 = z[:-1], z[1:]
-    d1 = (z1 - z0)[..., None, None]
-    d2 = (0.5 * (z1**2 - z0**2))[..., None, None]
-    d3 = ((z1**3 - z0**3) / 3.0)[..., None, None]
-    A = np.sum(Qbar * d1, axis=0)
-    B = np.sum(Qbar * d2, axis=0)
-    D = np.sum(Qbar * d3, axis=0)
-    Qe = np.einsum("pmij,pmj->pmi", Qbar, e_ref)
-    N_star = np.sum(Qe * d1[..., 0], axis=0)
-    M_star = np.sum(Qe * d2[..., 0], axis=0)
-    W0 = 0.5 * np.sum(np.einsum("pmi,pmi->pm", Qe, e_ref) * (z1 - z0), axis=0)
-    C = np.zeros((m, 6, 6))
-    C[:, :3, :3] = A
-    C[:, :3, 3:] = -B
-    C[:, 3:, :3] = -B
-    C[:, 3:, 3:] = D
-    F = np.concatenate([N_star, -M_star], axis=1)
-    s_star = np.linalg.solve(C, F[..., None])[..., 0]
-    frustration = np.maximum(W0 - 0.5 * np.einsum("mi,mi->m", s_star, F), 0.0)
+    with np.errstate(all="ignore"):  # a zero or non-finite stack gives nan, checked by callers
+        zeta = np.concatenate([np.zeros((1, m)), np.cumsum(h / H, axis=0)], axis=0) - 0.5
+    # modulus scale per face: the largest stiffness entry of its plies (rotation-invariant
+    # up to a factor of 2, so the material-frame Q serves)
+    E0 = np.max(np.abs(Q), axis=(0, 2, 3))
+    a = np.zeros((m, 3, 3))
+    b = np.zeros((m, 3, 3))
+    d = np.zeros((m, 3, 3))
+    n_star = np.zeros((m, 3))
+    m_star = np.zeros((m, 3))
+    w0 = np.zeros(m)
+    with np.errstate(all="ignore"):
+        for p in range(P):  # one ply at a time: no (P, m, 3, 3) temporaries
+            q = rotate_stiffness(Q[p] / E0[:, None, None], angle[p])
+            e_ref = rotate_strain_to_reference(eig[p], angle[p])
+            z0, z1 = zeta[p], zeta[p + 1]
+            d1, d2, d3 = z1 - z0, 0.5 * (z1 * z1 - z0 * z0), (z1**3 - z0**3) / 3.0
+            a += q * d1[:, None, None]
+            b += q * d2[:, None, None]
+            d += q * d3[:, None, None]
+            qe = np.einsum("mij,mj->mi", q, e_ref)
+            n_star += qe * d1[:, None]
+            m_star += qe * d2[:, None]
+            w0 += 0.5 * np.einsum("mi,mi->m", qe, e_ref) * d1
+    c = np.zeros((m, 6, 6))
+    c[:, :3, :3] = a
+    c[:, :3, 3:] = -b
+    c[:, 3:, :3] = -b
+    c[:, 3:, 3:] = d
+    f = np.concatenate([n_star, -m_star], axis=1)
+    if np.all(np.isfinite(c)) and np.all(np.isfinite(f)):
+        sol = np.linalg.solve(c, f[..., None])[..., 0]  # (eps*, H K*): dimensionless
+    else:  # garbage in (overflowed moduli): nan out, callers check finiteness
+        sol = np.full((m, 6), np.nan)
+    frustration = np.maximum(w0 - 0.5 * np.einsum("mi,mi->m", sol, f), 0.0) * (E0 * H)
+    with np.errstate(all="ignore"):
+        s_star = np.concatenate([sol[:, :3], sol[:, 3:] / H[:, None]], axis=1)
+        EH = (E0 * H)[:, None, None]
+        C = np.zeros((m, 6, 6))
+        C[:, :3, :3] = EH * a
+        C[:, :3, 3:] = -(EH * H[:, None, None]) * b
+        C[:, 3:, :3] = C[:, :3, 3:]
+        C[:, 3:, 3:] = (EH * (H * H)[:, None, None]) * d
+        N_star = (E0 * H)[:, None] * n_star
+        M_star = (E0 * H * H)[:, None] * m_star
     return Laminate(C, s_star, frustration, z, H, N_star, M_star)
 
 

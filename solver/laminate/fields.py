@@ -26,7 +26,8 @@ __all__ = ["PlyFields", "eigenstrains", "ply_fields"]
 class PlyFields:
     """Per ply p (bottom first) and mesh face f: arrays of shape (P, m).
 
-    ``angle`` is the fiber angle in degrees (counter-clockwise from +x; NaN for an isotropic
+    ``angle`` is the fiber angle in degrees (counter-clockwise from +x, reduced exactly to
+    (-180, 180) with ``fmod``: fibers are axial; NaN for an isotropic
     ply, i.e. fibers of kind "isotropic"); ``isotropic`` marks those plies. ``shrink_transverse``
     and ``shrink_fiber`` are the eigenstrain magnitudes across and along the fiber (positive
     shrinks); for an isotropic ply both equal its scalar shrinkage. ``thickness`` (scene units)
@@ -154,6 +155,9 @@ def ply_fields(scene: Scene, mesh: PanelMesh) -> PlyFields:
             arr["thickness"][p] = f_thick[face_of_tri]
             for k in MATERIAL_FIELDS:
                 arr[k][p] = f_mat[k][face_of_tri]
+    # fibers are axial: reduce exactly modulo 180 degrees (fmod is exact in floating point;
+    # deg2rad of 1e20 would keep no digits of the angle), identity for |angle| < 180
+    arr["angle"] = np.fmod(arr["angle"], 180.0)
     return PlyFields(isotropic=iso, materials=mats, **arr)
 
 

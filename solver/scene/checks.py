@@ -11,23 +11,40 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import shapely
 from pydantic import ValidationError
 from shapely.geometry import Point, Polygon
 
 from ..geometry.arrangement import cutter_lines, polygon_faces
-from ..geometry.panel import fmt_xy, surface_polygon
+from ..geometry.panel import diagonal, fmt_xy, surface_polygon
 from .errors import SceneError
-from .schema import MIN_PANEL_SIZE, SLIVER_WIDTH, PixelFibers, RegionFibers, Scene
+from .limits import Limits, check_limits
+from .schema import (
+    MAX_THICKNESS_RATIO,
+    MIN_LAMINATE_RATIO,
+    MIN_PANEL_SIZE,
+    MIN_THICKNESS_RATIO,
+    SLIVER_WIDTH,
+    PixelFibers,
+    RegionFibers,
+    Scene,
+)
 
 __all__ = ["parse_scene", "validate_geometry"]
 
 
-def parse_scene(data) -> Scene:
-    """Validate a scene dict (or :class:`Scene`) completely: schema, then geometry.
+def parse_scene(data, *, limits: Limits | None = None) -> Scene:
+    """Validate a scene dict (or :class:`Scene`) completely: size limits, schema, geometry.
+
+    The size limits (:mod:`solver.scene.limits`; default
+    :data:`~solver.scene.limits.DEFAULT_LIMITS`) are counted on the raw data first, so an
+    oversized scene is refused before the schema or any geometry runs.
 
     Raises :class:`SceneError` for every kind of bad input (its ``detail``
-    lists each schema error, or the one geometric error).
+    lists each schema error, or the one geometric error); over a size limit, its subclass
+    :class:`~solver.scene.limits.SceneTooLarge`.
     """
+    check_limits(data, limits)
     scene = _schema(data)
     validate_geometry(scene)
     return scene
@@ -54,21 +71,14 @@ def validate_geometry(scene) -> None:
     """
     scene = _schema(scene)
     panel = surface_polygon(scene.surface, check=True)
-    minx, miny, maxx, maxy = panel.bounds
-    diag = math.hypot(maxx - minx, maxy - miny)
+    diag = diagonal(panel.bounds)
     if not diag >= MIN_PANEL_SIZE:
         raise SceneError(
             ("surface",),
             f"The panel is only {diag:.3g} {scene.units} across; panels must be at least "
             f"{MIN_PANEL_SIZE:g} {scene.units} across (check the units).",
         )
-    for p, ply in enumerate(scene.plies):
-        if ply.thickness >= diag:
-            raise SceneError(
-                ("plies", p, "thickness"),
-                f"Ply {p} is {ply.thickness:g} {scene.units} thick, more than the panel is "
-                "across; check the units.",
-            )
+    _check_thickness(scene, diag)
     for p, ply in enumerate(scene.plies):
         fib = ply.fibers
         base = ("plies", p, "fibers")
@@ -83,6 +93,50 @@ def validate_geometry(scene) -> None:
         except SceneError as exc:  # say which ply (plies are numbered from 0, bottom first)
             msg = exc.message
             raise SceneError(exc.path, f"In ply {p}, {msg[:1].lower()}{msg[1:]}") from None
+
+
+def _check_thickness(scene: Scene, diag: float) -> None:
+    """Each ply (and region override) between MIN_THICKNESS_RATIO and MAX_THICKNESS_RATIO of
+    the panel's diagonal, and the whole laminate (each ply at its thickest, and each at its
+    thinnest) between MIN_LAMINATE_RATIO and MAX_THICKNESS_RATIO: thicker is no shell,
+    thinner beyond the solver (both are units slips, mostly)."""
+    u = scene.units
+    lo, hi = MIN_THICKNESS_RATIO * diag, MAX_THICKNESS_RATIO * diag
+    total = thinnest = 0.0
+    for p, ply in enumerate(scene.plies):
+        values: list[tuple[tuple, float]] = [(("plies", p, "thickness"), ply.thickness)]
+        if ply.fibers.kind == "regions":
+            values += [(("plies", p, "fibers", "regions", k, "thickness"), lab.thickness)
+                       for k, lab in enumerate(ply.fibers.regions) if lab.thickness is not None]
+        for path, t in values:
+            if t >= hi:
+                raise SceneError(
+                    path,
+                    f"Ply {p} is {t:g} {u} thick, more than the panel is across ({diag:.3g} "
+                    f"{u}); check the units.",
+                )
+            if t < lo:
+                raise SceneError(
+                    path,
+                    f"Ply {p} is {t:.3g} {u} thick, thinner than {MIN_THICKNESS_RATIO:g} of the "
+                    f"panel's diagonal ({lo:.3g} {u}); check the units.",
+                )
+        total += max(t for _, t in values)
+        thinnest += min(t for _, t in values)
+    if thinnest < MIN_LAMINATE_RATIO * diag:
+        raise SceneError(
+            ("plies",),
+            f"The laminate is only {thinnest:.3g} {u} thick (where its plies are thinnest), "
+            f"thinner than {MIN_LAMINATE_RATIO:g} of the panel's diagonal "
+            f"({MIN_LAMINATE_RATIO * diag:.3g} {u}): a shell this thin is beyond the solver "
+            "(its membrane is over 1e10 times stiffer than its bending); check the units.",
+        )
+    if total >= hi:
+        raise SceneError(
+            ("plies",),
+            f"The plies are {total:g} {u} thick together, more than the panel is across "
+            f"({diag:.3g} {u}); check the units.",
+        )
 
 
 def _check_pixels(fib: PixelFibers, base) -> None:
@@ -116,8 +170,7 @@ def _check_regions(scene: Scene, p: int, fib: RegionFibers, panel: Polygon, base
     lines = [ln for ln in maybe_lines if ln is not None]  # all of them, as checked above
     faces = polygon_faces(panel, lines)
     n_all = len(faces)
-    minx, miny, maxx, maxy = panel.bounds
-    thin = SLIVER_WIDTH * math.hypot(maxx - minx, maxy - miny)
+    thin = SLIVER_WIDTH * diagonal(panel.bounds)
     for f in faces:
         width = 2.0 * f.area / f.length  # about the width of a long thin face
         if width < thin:
@@ -143,6 +196,7 @@ def _check_regions(scene: Scene, p: int, fib: RegionFibers, panel: Polygon, base
             "close a loop inside it, or meet other cutters so that it cuts off a region.",
         )
     faces = polygon_faces(panel, lines)
+    tree = shapely.STRtree(faces)  # label lookups in O(log faces)
     owner: dict[int, int] = {}
     for k, lab in enumerate(fib.regions):
         path = (*base, "regions", k, "point")
@@ -157,7 +211,7 @@ def _check_regions(scene: Scene, p: int, fib: RegionFibers, panel: Polygon, base
                 f"Label point {fmt_xy(x, y)} lies {where} the panel; put it inside the region "
                 "it labels.",
             )
-        hits = [i for i, f in enumerate(faces) if f.contains(pt)]
+        hits = [int(i) for i in tree.query(pt, predicate="within")]
         if len(hits) != 1:
             raise SceneError(
                 path,

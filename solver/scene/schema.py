@@ -38,7 +38,15 @@ Choices the wire format leaves open (documented here and in docs/wire-format.md)
   :mod:`solver.effects.models`); an unknown name is an error.
 - A region label may override the ply's ``thickness`` and ``material`` in its region.
 - The panel's bounding-box diagonal must be at least :data:`MIN_PANEL_SIZE` (1e-6 scene
-  units), and no ply may be thicker than the panel is across: both are units slips.
+  units). Every ply (and region thickness override) must be at least
+  :data:`MIN_THICKNESS_RATIO` (1e-6) of that diagonal and thinner than it; the whole
+  laminate (each ply at its thickest) at least :data:`MIN_LAMINATE_RATIO` (1e-5) of it
+  and thinner than it: units slips, and shells thinner than that are beyond the solver.
+- Numbers are strict: a JSON number (an integer is fine where a float is asked for), never
+  a string or a Boolean; whole numbers (``mesh.seed``, ``solver.max_iterations``) may be
+  given as 3 or 3.0, not 3.5. Booleans are ``true`` / ``false`` only.
+- Fiber angles may be any finite number of degrees; they are reduced exactly modulo 180
+  (``math.fmod``; a fiber at 280 degrees is the one at 100), so 1e20 means 100 degrees.
 - A region thinner than :data:`SLIVER_WIDTH` of the panel's diagonal (a cutter drawn a hair
   off the outline or another cutter) is an error: it could not be meshed sensibly.
 - Geometric messages about a ply start with "In ply p," (plies numbered from 0, bottom first).
@@ -55,6 +63,7 @@ from typing import Annotated, Any, Literal, Union
 from pydantic import (
     AfterValidator,
     BaseModel,
+    BeforeValidator,
     ConfigDict,
     Discriminator,
     Field,
@@ -91,6 +100,15 @@ MIN_PANEL_SIZE = 1e-6
 #: A region thinner than this fraction of the panel's diagonal is a drawing error (a cutter
 #: that nearly, but not exactly, follows the outline or another cutter).
 SLIVER_WIDTH = 1e-5
+#: Every ply is at least this fraction of the panel's diagonal thick (the laminate's CLT is
+#: exact for any thickness ratio between its plies) ...
+MIN_THICKNESS_RATIO = 1e-6
+#: ... the whole laminate at least this fraction (a thinner shell is beyond Newton's
+#: reach: its membrane is over 1e10 times stiffer than its bending; at 2e-6 the bilayer
+#: ribbon does not converge in 64 load steps, at 2e-5 in 13 iterations) ...
+MIN_LAMINATE_RATIO = 1e-5
+#: ... and each ply, and the laminate, less than this fraction of it.
+MAX_THICKNESS_RATIO = 1.0
 
 # -- basic types -------------------------------------------------------------------------------
 
@@ -101,9 +119,21 @@ class _Model(BaseModel):
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
 
-Finite = Annotated[float, Field(allow_inf_nan=False)]
-Positive = Annotated[float, Field(gt=0, allow_inf_nan=False)]
+# strict: a number (ints are fine), never a string or a Boolean
+Finite = Annotated[float, Field(strict=True, allow_inf_nan=False)]
+Positive = Annotated[float, Field(strict=True, gt=0, allow_inf_nan=False)]
 Point2 = Annotated[list[Finite], Field(min_length=2, max_length=2, description="[x, y]")]
+StrictBool = Annotated[bool, Field(strict=True)]
+
+
+def _no_text(v: Any) -> Any:
+    """Whole numbers: a JSON number (3 or 3.0), not a string or a Boolean."""
+    if isinstance(v, (str, bytes, bool)):
+        raise PydanticCustomError("int_type", "must be a whole number")
+    return v
+
+
+Whole = Annotated[int, BeforeValidator(_no_text)]
 
 
 def _check_shrinkage(v: float) -> float:
@@ -305,8 +335,8 @@ class MeshSpec(_Model):
     preset: Literal["preview", "default", "accurate"] | None = None
     size: Positive | None = Field(default=None, description="target edge length, scene units")
     pattern: Literal["random", "regular"] = "random"
-    seed: Annotated[int, Field(ge=0)] = 0
-    estimate_error: bool = Field(
+    seed: Annotated[Whole, Field(ge=0)] = 0
+    estimate_error: StrictBool = Field(
         default=False, description="also solve on a mesh twice as coarse and return a "
         "Richardson estimate of the discretization error of the curvature "
         "(result.error_estimate); costs about a quarter more time")
@@ -324,7 +354,7 @@ class MeshSpec(_Model):
 
 class SolverSpec(_Model):
     tolerance: Positive = 1e-8
-    max_iterations: Annotated[int, Field(ge=1)] = 200
+    max_iterations: Annotated[Whole, Field(ge=1)] = 200
 
 
 def _nonfinite_path(obj, path=""):

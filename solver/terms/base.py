@@ -59,6 +59,18 @@ class Term:
         """Total energy of the term at ``X`` (n, 3)."""
         return float(np.sum(self.evaluate(X, order=0).energy))
 
+    def remainder_force(self, X: np.ndarray, P: np.ndarray) -> np.ndarray | None:
+        """Element forces (m, k, 3) of the nonlinear remainder of the term's strain
+        measures along the step ``P`` (n, 3), or None (the default: no correction).
+
+        A term whose energy is psi(s(x)) with stiff measures s (a membrane strain)
+        returns ``J^T C r`` with ``r = s(x + P) - s(x) - J P``, the part of the measures
+        the Newton step's linear model misses, ``J = ds/dx`` and ``C`` the stiffness. The
+        Newton solver turns it into a second-order correction of its step (see
+        :func:`solver.core.newton.minimize`).
+        """
+        return None
+
     @property
     def n_elements(self) -> int:
         return int(self.elements.shape[0])

@@ -144,6 +144,28 @@ class Shell(Term):
             return Evaluation(e)
         return Evaluation(e, g.reshape(m, 6, 3), H if order >= 2 else None)
 
+    def remainder_force(self, X, P):
+        """Element forces (m, 6, 3) ``A J^T D r`` of the measures' nonlinear remainder
+        ``r = s(x + P) - s(x) - J P`` along the step ``P`` (see :meth:`Term.remainder_force`).
+
+        ``D`` is the material's d^2 psi / ds^2 (the CLT stiffness C). For a thin shell the
+        remainder is mostly membrane strain: a step that turns part of the panel by an
+        angle theta, linearized in the positions, stretches it by about theta^2 / 2.
+        """
+        m = self.elements.shape[0]
+        A = self.kinematics.area
+        out = np.empty((m, NDOF))
+        for start in range(0, m, _CHUNK):
+            sl = slice(start, min(start + _CHUNK, m))
+            xe, pe = X[self.elements[sl]], P[self.elements[sl]]
+            s0, J, _ = self.kinematics.measures(xe, 1, rows=sl)
+            s1 = self.kinematics.measures(xe + pe, 0, rows=sl)[0]
+            r = s1 - s0 - np.einsum("mvd,md->mv", J, pe.reshape(len(pe), NDOF))
+            D = self.material.evaluate(s0, 2, rows=sl)[2]
+            w = A[sl, None] * np.einsum("mij,mj->mi", D, r)
+            out[sl] = np.einsum("mvd,mv->md", J, w)
+        return out.reshape(m, 6, 3)
+
     def curvature(self, X) -> np.ndarray:
         """Per-face curvature Voigt vectors (m, 3) in the rest frame."""
         return self._measures(X[self.elements], 0)[0][:, 3:]

@@ -59,3 +59,17 @@ class Springs(Term):
         H[:, :3, 3:] = -K
         H[:, 3:, :3] = -K
         return Evaluation(e, g, H)
+
+    def remainder_force(self, X, P):
+        """Element forces (m, 2, 3) ``k r J^T`` of the length's nonlinear remainder
+        ``r = |d + dp| - |d| - u . dp`` along the step ``P`` (:meth:`Term.remainder_force`);
+        ``d`` the spring's vector, ``u`` its direction, ``J = [-u, u]``."""
+        d = X[self.elements[:, 1]] - X[self.elements[:, 0]]
+        dp = P[self.elements[:, 1]] - P[self.elements[:, 0]]
+        L = np.linalg.norm(d, axis=1)
+        safe = L > 1e-300
+        u = np.where(safe[:, None], d / np.where(safe, L, 1.0)[:, None], 0.0)
+        r = np.linalg.norm(d + dp, axis=1) - L - np.einsum("mi,mi->m", u, dp)
+        f = (self.k * np.where(safe, r, 0.0))[:, None] * u
+        return np.stack([-f, f], axis=1)
+

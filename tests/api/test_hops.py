@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import json
 import math
+import urllib.parse
 
 import numpy as np
 import pytest
@@ -20,7 +21,10 @@ from server import hops
 from server.app import create_app
 from server.common import get_service
 from server.config import Settings
+from server.middleware import HopsErrors
 from server.service import QueueFull, SyncOutcome
+
+from .hops_emulator import Hops, HttpResponse
 
 INPUTS = ["Outline", "Cutters", "Labels", "Thickness", "Shrinkage", "Angles", "Material",
           "Preset", "Estimate error"]
@@ -169,7 +173,7 @@ def test_metadata(client):
 
 def test_list(client):
     comps = client.get("/hops").json()
-    assert [c["Uri"] for c in comps] == ["/hops/morph"]
+    assert [c["Uri"] for c in comps] == ["/morph"]  # relative to the source, /hops
     assert [p["Name"] for p in comps[0]["Inputs"]] == INPUTS
 
 
@@ -464,27 +468,33 @@ class StubService:
         return self.outcome
 
 
-@pytest.mark.parametrize("outcome,words", [
+@pytest.mark.parametrize("outcome,status,words", [
     (SyncOutcome("timeout", message="The solve ran longer than 60 s and was stopped."),
-     ["stopped", "within 100 s", "/v1/jobs"]),
-    (QueueFull(7), ["busy", "7 s"]),
+     504, ["stopped", "(60 s)", "100 s by default", "/v1/jobs"]),
+    (QueueFull(7), 503, ["busy", "7 s"]),
     (SyncOutcome("invalid", detail=[{"loc": ["body", "plies", 1, "thickness"],
                                      "msg": "plies[1].thickness: is too thick", "type": "x"}]),
-     ["Thickness[1]: is too thick."]),
-    (SyncOutcome("unavailable", message="No worker could be started"), ["No worker"]),
-], ids=["timeout", "busy", "invalid", "unavailable"])
-def test_service_outcomes(tmp_path, outcome, words):
-    """The service's answer, whatever it is, becomes a Hops error (200, text in errors); the
-    solve goes to the service with the scene, its units and its size estimate."""
+     200, ["Thickness[1]: is too thick."]),
+    (SyncOutcome("unavailable", message="No worker could be started"), 503, ["No worker"]),
+    (SyncOutcome("error", message="The worker process stopped unexpectedly"), 500,
+     ["stopped unexpectedly"]),
+], ids=["timeout", "busy", "invalid", "unavailable", "error"])
+def test_service_outcomes(tmp_path, outcome, status, words):
+    """The service's answer, whatever it is, becomes a Hops error with the text in errors:
+    200 (cacheable) only for what the same request always gets, 503 / 504 / 500 for the
+    rest; the solve goes to the service with the scene, its units and its size estimate."""
     stub = StubService(outcome, Settings(data_dir=tmp_path))
     app = FastAPI()
     app.include_router(hops.router)
     app.dependency_overrides[get_service] = lambda: stub
     with TestClient(app) as c:
-        ans = solve(c, request(rect(4, 2)))
+        r = c.post("/hops/solve", json=request(rect(4, 2)))
+    assert r.status_code == status, r.text
+    ans = r.json()
     for w in words:
         assert w in ans["errors"][0], ans["errors"]
     assert output(ans, "Status")[0].startswith("error: ")
+    assert ("retry-after" in r.headers) == (status == 503)
     ((scene, fmt, units, estimate),) = stub.solves
     assert (fmt, units, scene["units"]) == ("json", "cm", "cm") and 50 < estimate < 1000
 
@@ -497,3 +507,98 @@ def test_openapi_lists_the_routes(client):
     assert {"/hops", "/hops/morph", "/hops/solve", "/solve"} <= set(paths)
     assert not paths["/hops/solve"]["post"].get("parameters")  # the service is no parameter
 
+
+
+# -- through the Hops client emulator, in-process ------------------------------------------------
+
+
+def _transport(client):
+    """The emulator's HTTP over a TestClient (``http://testserver/...``)."""
+    def transport(method, url, headers, body, timeout):
+        u = urllib.parse.urlsplit(url)
+        r = client.request(method, u.path + (f"?{u.query}" if u.query else ""),
+                           headers=headers, content=body)
+        return HttpResponse(r.status_code, {k.lower(): v for k, v in r.headers.items()},
+                            r.content)
+    return transport
+
+
+def test_non_finite_values_are_left_out(tmp_path):
+    """A result with NaN and infinite values (the worker does not send them today; the
+    renderer must not pass them on): each is left out of its output with a warning naming
+    the vertices, nothing non-finite is on the wire, and a German Hops reads every number."""
+    scene, *_ = hops.build_hops_scene(request(rect(4, 2)))
+    res = solver.simulate(scene).to_dict()
+    n = len(res["fields"]["k1"])
+    res["fields"]["k1"][3] = float("nan")
+    res["fields"]["k1"][7] = float("inf")
+    res["fields"]["dir1"][5] = [float("nan"), 0.0, 0.0]
+    res["residual"] = float("nan")
+    stub = StubService(SyncOutcome("done", payload=json.dumps(res).encode()),
+                       Settings(data_dir=tmp_path))
+    app = FastAPI()
+    app.include_router(hops.router)
+    app.dependency_overrides[get_service] = lambda: stub
+    with TestClient(app) as c:
+        emu = Hops(units="Centimeters", culture="de-DE", transport=_transport(c))
+        comp = emu.component("http://testserver/hops/morph")
+        sol = comp.solve({"Outline": rect(4, 2), "Thickness": [0.1], "Shrinkage": [0.0, 0.01],
+                          "Angles": {"{0}": [0.0], "{1}": [90.0]}})
+    body = emu.requests("POST")[0].response.body
+    json.loads(body, parse_constant=lambda c: pytest.fail(f"{c} on the wire"))
+    assert sol.errors == [], sol.messages
+    assert len(sol.values("K1")) == n - 2 and len(sol.values("K2")) == n
+    assert len(sol.values("Dir1")) == n - 1 and sol.values("Residual") == []
+    assert all(math.isfinite(v) for v in sol.values("K1"))
+    ws = sol.warnings
+    assert any(w.startswith("K1: 2 of") and "vertices 3, 7" in w for w in ws), ws
+    assert any(w.startswith("Dir1: 1 of") and "vertices 5" in w for w in ws), ws
+    assert any(w.startswith("Residual: the value is not a finite number") for w in ws), ws
+
+
+def test_hops_errors_middleware():
+    """On Hops paths: a 422 (FastAPI's detail list) and an exception (500) become Schemas with
+    the message in errors on a POST; a GET error has an empty body; other paths are left
+    alone."""
+    app = FastAPI()
+
+    @app.get("/hops/q")
+    async def q_get(n: int):
+        return {"n": n}
+
+    @app.post("/hops/q")
+    async def q_post(n: int):
+        return {"n": n}
+
+    @app.post("/hops/boom")
+    async def boom():
+        raise RuntimeError("boom")
+
+    @app.post("/v1/q")
+    async def other(n: int):
+        return {"n": n}
+
+    app.add_middleware(HopsErrors)
+    with TestClient(app, raise_server_exceptions=False) as c:
+        r = c.post("/hops/q?n=x")
+        assert r.status_code == 422 and r.json()["errors"] and r.json()["values"] == []
+        assert "integer" in r.json()["errors"][0] and r.json()["detail"]
+        r = c.get("/hops/q?n=x")
+        assert (r.status_code, r.content, r.headers["content-type"]) == (422, b"",
+                                                                         "application/json")
+        assert c.get("/hops/q?n=2").json() == {"n": 2}
+        r = c.post("/hops/boom")
+        assert r.status_code == 500 and r.json()["errors"] == [
+            "The server failed on this request (an internal error); it has been logged."]
+        r = c.post("/v1/q?n=x")
+        assert r.status_code == 422 and "errors" not in r.json()
+
+
+def test_result_warnings_are_hops_warnings():
+    from server.hops.outputs import render
+
+    res = solver.simulate({"units": "cm", "surface": freeform(4, 2), "plies": two_plies(),
+                           "mesh": {"preset": "preview"}}).to_dict()
+    res["warnings"] = ["The panel passes through itself (3 mesh edges cross the surface)."]
+    _, warnings = render(res, "cm", 1.0)
+    assert "The panel passes through itself (3 mesh edges cross the surface)." in warnings

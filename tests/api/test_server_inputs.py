@@ -93,8 +93,16 @@ CASES = [
      "/v1/jobs"),
     ("mesh size underflows", _body(_set(["mesh"], {"size": 1e-300})), 413, ["body", "mesh"],
      "vertices"),
-    ("panel overflows", _body(_set(["surface", "length"], 1e300)), 413, ["body", "mesh"],
-     "vertices"),
+    # (plies at least 1e-6 of the panel's diagonal: thinner is a 422 at the thickness)
+    ("panel overflows", _body(lambda s: (_set(["surface", "length"], 1e300)(s),
+                                         [p.update(thickness=1e295) for p in s["plies"]])),
+     413, ["body", "mesh"], "vertices"),
+    ("panel overflows, plies thin for it", _body(_set(["surface", "length"], 1e300)), 422,
+     ["body", "plies", 0, "thickness"], "diagonal"),
+    ("thickness as text", _body(_set(["plies", 0, "thickness"], "0.1")), 422,
+     ["body", "plies", 0, "thickness"], "number"),
+    ("8,000 plies", _body(lambda s: s.update(plies=s["plies"] * 4000)), 413, ["body", "plies"],
+     "MORPH_MAX_PLIES"),
 ]
 IDS = [c[0] for c in CASES]
 

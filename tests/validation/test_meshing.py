@@ -494,16 +494,23 @@ def test_densely_drawn_curves_are_thinned_to_the_mesh_size():
     assert sum(r.area for r in m.regions) == 100.0
 
 
-def test_mesh_limit_also_holds_after_meshing():
-    # a cutter 1e-3 from the outline is legal but needs a fine mesh in the sliver
+def test_mesh_limit_also_holds_after_meshing(monkeypatch):
+    # a cutter 1e-3 from the outline is legal but needs a fine mesh in the sliver (about
+    # 24,000 vertices): the estimate counts it (it used to say 300) ...
     ply = regions_ply([[[-6, -5 + 1e-3], [6, -5 + 1e-3]]])
     s = scene(plate(), [ply], preset="preview")
-    assert estimate_vertices(s) < 1000
+    assert estimate_vertices(s) > 20_000
+    from solver.geometry import meshing
     from solver.scene.errors import SceneError
 
     with pytest.raises(SceneError) as info:
         build_mesh(s, max_vertices=2000)
     assert info.value.path == ("mesh",)
+    # ... and were it wrong, Triangle's Steiner cap would still stop the mesh at the limit
+    monkeypatch.setattr(meshing, "_estimate_vertices", lambda *a, **k: 10)
+    with pytest.raises(SceneError) as info:
+        build_mesh(s, max_vertices=2000)
+    assert info.value.path == ("mesh",) and "2,000" in info.value.message
 
 
 @pytest.mark.parametrize(

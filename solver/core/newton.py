@@ -41,7 +41,7 @@ import numpy as np
 from .constraints import constrain, held_dofs, rigid_vertices
 from .direction import descent_direction, model_hessians
 from .linalg import Factorizer, NotPositiveDefinite
-from .linesearch import backtrack
+from .linesearch import backtrack_curve
 from .stability import escape_saddle, is_positive_definite
 from .system import Assembly, System
 
@@ -96,6 +96,8 @@ class MinimizeResult:
         saddle; None if no check was made.
     n_factorizations : int
         Sparse factorizations attempted, including rejected models and stability checks.
+    n_corrected : int
+        Steps taken along the second-order corrected curve (see :func:`minimize`).
     timing : dict of str to float
         Wall time in seconds: ``assembly_s``, ``factor_s`` (building and factoring
         models), ``solve_s``, ``line_search_s``, ``stability_s`` (checks and saddle
@@ -116,6 +118,7 @@ class MinimizeResult:
     force_scale: float = 1.0
     stable: bool | None = None
     n_factorizations: int = 0
+    n_corrected: int = 0
     timing: dict = field(default_factory=dict)
     terms: dict = field(default_factory=dict)
 
@@ -218,7 +221,8 @@ def minimize(system: System, X0, *, tol: float = 1e-8, max_iter: int = 200, call
                           message=_message(status, stable, nit, r, tol, max_iter, notes),
                           nit=nit, energy=float(asm.energy), residual=r, history=history,
                           force_scale=run.F, stable=stable,
-                          n_factorizations=run.fac.n_factorizations, timing=run.timing,
+                          n_factorizations=run.fac.n_factorizations,
+                          n_corrected=run.corrected, timing=run.timing,
                           terms=asm.terms)
 
 
@@ -236,6 +240,7 @@ class _Run:
     rigid_verts: tuple[int, int, int] | None  # 3-2-1 vertices, None if no mode is removed
     timing: dict  # wall seconds per phase, see MinimizeResult.timing
     F: float = 1.0  # force scale of the residual
+    corrected: int = 0  # steps taken along the second-order corrected curve
 
     def assemble(self, x: np.ndarray) -> Assembly:
         """Energy, gradient and exact Hessian at ``x`` (n, 3), timed."""
@@ -287,7 +292,7 @@ def _nonfinite_start(x: np.ndarray, asm: Assembly, timing: dict) -> MinimizeResu
     """The result for a start where energy or gradient is not finite: nothing to iterate."""
     energy = float("nan") if not np.isfinite(asm.energy) else asm.energy
     return MinimizeResult(x, False, "stalled", "energy or gradient is not finite at the start",
-                          0, energy, float("inf"), [], 1.0, None, 0, timing, asm.terms)
+                          0, energy, float("inf"), timing=timing, terms=asm.terms)
 
 
 def _force_scale(force_scale: float | None, asm: Assembly) -> float:
@@ -436,11 +441,35 @@ def _newton_step(run: _Run, x: np.ndarray, asm: Assembly, g: np.ndarray, flat_ok
             continue
         p, slope = direction
         t0 = time.perf_counter()
-        found = backtrack(run.system, x, p, asm.energy, slope, flat_ok=flat_ok)
+        q = _correction(run, x, p, solve, held)
+        found = backtrack_curve(run.system, x, p, q, asm.energy, slope, flat_ok=flat_ok)
         run.timing["line_search_s"] += time.perf_counter() - t0
         if found is not None:
+            run.corrected += found[2]
             return _Step(found[1], found[0], reg, mu)
     return None
+
+
+def _correction(run: _Run, x: np.ndarray, p: np.ndarray, solve: Callable,
+                held: np.ndarray) -> np.ndarray | None:
+    """Second-order correction ``q = -H^-1 f`` (3n,) of the step ``p``, or None.
+
+    ``f`` is the force of the nonlinear remainder of the terms' strain measures along
+    ``p`` (:meth:`System.remainder_force`), solved with the factorization of the step's
+    own model: the same factor, one more triangular solve. The line search then follows
+    ``x + a p + a^2 q``: for a thin shell the linearized step turns panels by straight
+    lines and stretches them (by theta^2 / 2 for a turn theta); ``q`` takes most of that
+    stretch back, so far fewer steps are cut short (Nocedal and Wright, *Numerical
+    Optimization*, 2nd ed., sec. 18.3, second-order correction).
+    """
+    if not run.system.corrects_steps:
+        return None
+    f = run.system.remainder_force(x, p.reshape(-1, 3)).reshape(-1)
+    f[run.fixed_mask] = 0.0
+    f[held] = 0.0
+    q = -np.asarray(solve(f), dtype=float).reshape(-1)
+    q[held] = 0.0
+    return q if np.all(np.isfinite(q)) else None
 
 
 def _remember_shift(mu_last: float, mu: float, alpha: float) -> float:

@@ -23,15 +23,17 @@ import solver
 from . import docs, hops, logs
 from .config import Settings
 from .middleware import ApiKey, BodyLimit, HopsErrors, RequestLog
-from .routers import health, jobs, openapi, schema, simulate
+from .routers import health, jobs, openapi, schema, simulate, sweeps
 from .service import SolveService
+from .sweeps import SweepService
 
 DESCRIPTION = """Simulates the cured shape of self-morphing fiber-composite panels.
 
 Scenes and results are wire format v1 (see `/v1/schema/scene`). Small scenes: `POST
 /v1/simulate`. Larger ones: `POST /v1/jobs`, then poll `GET /v1/jobs/{id}` or follow
 `GET /v1/jobs/{id}/events`, and fetch `GET /v1/jobs/{id}/result`. Results come as JSON or,
-with `?format=`, as OBJ, PLY, GLB or 3DM.
+with `?format=`, as OBJ, PLY, GLB or 3DM. Parameter sweeps (`/v1/schema/sweep`): `POST
+/v1/sweeps`, poll `GET /v1/sweeps/{id}`, fetch `GET /v1/sweeps/{id}/results.parquet`.
 """
 
 
@@ -39,15 +41,18 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     settings = settings or Settings.from_env()
     logs.setup(settings.log_level)
     service = SolveService(settings)
+    sweeper = SweepService(settings)
 
     @asynccontextmanager
     async def lifespan(app: FastAPI):
         await service.start()
+        sweeper.start()
         logs.event("started", workers=settings.workers, data_dir=str(settings.data_dir),
                    api_key=bool(settings.api_key), cors=list(settings.cors_origins))
         try:
             yield
         finally:
+            await sweeper.stop()
             await service.stop()
             logs.event("stopped")
 
@@ -56,6 +61,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
                   lifespan=lifespan, docs_url=None)
     app.state.settings = settings
     app.state.service = service
+    app.state.sweeps = sweeper
     app.state.stats = collections.Counter()
 
     install_error_handlers(app)
@@ -64,6 +70,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.include_router(schema.router)
     app.include_router(simulate.router)
     app.include_router(jobs.router)
+    app.include_router(sweeps.router)
     app.include_router(hops.router)
 
     openapi.install(app)

@@ -76,6 +76,7 @@ RESULT_RESPONSE: dict[str, Any] = {
 def install(app: FastAPI) -> None:
     from solver.result import Result
     from solver.scene.schema import Scene
+    from solver.sweep.spec import SweepSpec
 
     def openapi() -> dict[str, Any]:
         if app.openapi_schema:
@@ -83,7 +84,7 @@ def install(app: FastAPI) -> None:
         schema = get_openapi(title=app.title, version=app.version,
                              description=app.description, routes=app.routes)
         comps = schema.setdefault("components", {}).setdefault("schemas", {})
-        for model in (Scene, Result):
+        for model in (Scene, Result, SweepSpec):
             s = model.model_json_schema(ref_template="#/components/schemas/{model}")
             for name, sub in s.pop("$defs", {}).items():
                 comps.setdefault(name, sub)

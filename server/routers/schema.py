@@ -1,4 +1,5 @@
-"""``GET /v1/schema/scene``: the scene's JSON Schema (``solver.Scene``)."""
+"""``GET /v1/schema/scene`` and ``GET /v1/schema/sweep``: the JSON Schemas of the scene
+(``solver.Scene``) and of the sweep spec (``solver.sweep.SweepSpec``)."""
 
 from __future__ import annotations
 
@@ -7,6 +8,7 @@ from functools import lru_cache
 from fastapi import APIRouter
 
 from solver.scene.schema import Scene
+from solver.sweep.spec import SweepSpec
 
 router = APIRouter(prefix="/v1", tags=["schema"])
 
@@ -16,6 +18,16 @@ def scene_schema() -> dict:
     return Scene.model_json_schema()
 
 
+@lru_cache(maxsize=1)
+def sweep_schema() -> dict:
+    return SweepSpec.model_json_schema()
+
+
 @router.get("/schema/scene", summary="JSON Schema of the scene (wire format v1)")
 async def get_scene_schema() -> dict:
     return scene_schema()
+
+
+@router.get("/schema/sweep", summary="JSON Schema of a sweep spec (docs/sweep.md)")
+async def get_sweep_schema() -> dict:
+    return sweep_schema()

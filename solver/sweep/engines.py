@@ -9,7 +9,8 @@ result). Lost infrastructure (a Dask scheduler gone) raises.
 
 BLAS threads: the local pool's workers are started (``spawn``) with ``OMP_NUM_THREADS``,
 ``OPENBLAS_NUM_THREADS`` and ``MKL_NUM_THREADS`` set to 1 (this process's environment holds
-them while the pool runs, then gets its own values back) and, where threadpoolctl is
+them while a worker starts, then gets its own values back; the lock is not held while the
+pool runs, so a server's own process starts are not held up) and, where threadpoolctl is
 installed, also capped at 1 by it; a Dask nanny sets the same three variables to 1 by default
 (``distributed.nanny.pre-spawn-environ``). In-process solves (``workers=0``) get the
 threadpoolctl cap only.
@@ -176,20 +177,15 @@ class LocalPool:
         self.capacity = 2 * self.workers
         self._pool: ProcessPoolExecutor | None = None
         self._futures: dict[Future, Any] = {}
-        self._env = single_thread_blas()
 
     def __enter__(self) -> LocalPool:
-        self._env.__enter__()
         return self
 
     def __exit__(self, exc_type, exc, tb) -> None:
-        try:
-            if exc_type is None:
-                self._shutdown(kill=False)
-            else:
-                self.stop()
-        finally:
-            self._env.__exit__(None, None, None)
+        if exc_type is None:
+            self._shutdown(kill=False)
+        else:
+            self.stop()
 
     def _executor(self) -> ProcessPoolExecutor:
         if self._pool is None:
@@ -199,7 +195,10 @@ class LocalPool:
         return self._pool
 
     def submit(self, key: Any, fn: Callable, *args: Any) -> None:
-        self._futures[self._executor().submit(fn, *args)] = key
+        # the executor starts its workers in submit (spawn: in this thread), so the
+        # environment is set for as long as that takes, not for the pool's whole run
+        with single_thread_blas():
+            self._futures[self._executor().submit(fn, *args)] = key
 
     def poll(self, timeout: float) -> list[Outcome]:
         if not self._futures:

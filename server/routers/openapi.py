@@ -20,21 +20,24 @@ from ..exports import MEDIA_TYPES
 
 JOB_EXAMPLE = "3f2b9c0e8a7d4e21b6c5a4f3e2d1c0b9"
 
+#: the example scene of the API reference (a small bilayer ribbon)
+SCENE_EXAMPLE = {
+    "surface": {"kind": "ribbon", "length": 4, "width": 2},
+    "plies": [
+        {"thickness": 0.1, "material": "carbon_epoxy",
+         "fibers": {"kind": "uniform", "angle": 0}},
+        {"thickness": 0.1, "material": "carbon_epoxy",
+         "fibers": {"kind": "uniform", "angle": 90}, "shrinkage": 0.01},
+    ],
+    "mesh": {"preset": "preview"},
+}
+
 SCENE_BODY = {
     "requestBody": {
         "required": True,
         "content": {"application/json": {
             "schema": {"$ref": "#/components/schemas/Scene"},
-            "example": {
-                "surface": {"kind": "ribbon", "length": 4, "width": 2},
-                "plies": [
-                    {"thickness": 0.1, "material": "carbon_epoxy",
-                     "fibers": {"kind": "uniform", "angle": 0}},
-                    {"thickness": 0.1, "material": "carbon_epoxy",
-                     "fibers": {"kind": "uniform", "angle": 90}, "shrinkage": 0.01},
-                ],
-                "mesh": {"preset": "preview"},
-            },
+            "example": SCENE_EXAMPLE,
         }},
     }
 }

@@ -18,7 +18,7 @@ from ..common import busy_error
 from ..scenes import _depth_ok, _too_many, read_body, too_large_scene
 from ..service import ShuttingDown
 from ..sweeps import SweepBusy, SweepService
-from .openapi import ERRORS, JOB_EXAMPLE
+from .openapi import ERRORS, JOB_EXAMPLE, SCENE_EXAMPLE
 
 router = APIRouter(prefix="/v1/sweeps", tags=["sweeps"])
 
@@ -38,16 +38,7 @@ SPEC_BODY = {
             "schema": {"$ref": "#/components/schemas/SweepSpec"},
             "example": {
                 "version": 1,
-                "scene": {
-                    "surface": {"kind": "ribbon", "length": 4, "width": 2},
-                    "plies": [
-                        {"thickness": 0.1, "material": "carbon_epoxy",
-                         "fibers": {"kind": "uniform", "angle": 0}},
-                        {"thickness": 0.1, "material": "carbon_epoxy",
-                         "fibers": {"kind": "uniform", "angle": 90}, "shrinkage": 0.01},
-                    ],
-                    "mesh": {"preset": "preview"},
-                },
+                "scene": SCENE_EXAMPLE,
                 "vary": [{"path": "/plies/1/fibers/angle", "values": [0, 45, 90]}],
                 "mode": "grid",
             },

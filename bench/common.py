@@ -14,3 +14,12 @@ def json_safe(o):
     if isinstance(o, (list, tuple)):
         return [json_safe(v) for v in o]
     return o
+
+
+def print_table(heads: list[str], cells: list[list[str]]) -> None:
+    """Right-aligned columns under their headers, a dashed rule between."""
+    w = [max(len(h), *(len(c[i]) for c in cells)) for i, h in enumerate(heads)]
+    print("  ".join(h.rjust(w[i]) for i, h in enumerate(heads)))
+    print("  ".join("-" * x for x in w))
+    for c in cells:
+        print("  ".join(s.rjust(w[i]) for i, s in enumerate(c)))

@@ -48,6 +48,8 @@ import threading
 import time
 from pathlib import Path
 
+from common import print_table
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -206,11 +208,7 @@ def table(title: str, rows: list[dict], cols: list[tuple[str, str]]) -> None:
     heads = [h for h, _ in cols]
     cells = [[(f.format(r[k]) if not isinstance(r[k], str) else r[k]) for k, f in
               [(c[1].split("|")[0], c[1].split("|")[1]) for c in cols]] for r in rows]
-    w = [max(len(h), *(len(c[i]) for c in cells)) for i, h in enumerate(heads)]
-    print("  ".join(h.rjust(w[i]) for i, h in enumerate(heads)))
-    print("  ".join("-" * x for x in w))
-    for c in cells:
-        print("  ".join(s.rjust(w[i]) for i, s in enumerate(c)))
+    print_table(heads, cells)
 
 
 def main(argv=None) -> int:

@@ -51,7 +51,7 @@ from pathlib import Path
 
 import numpy as np
 import scipy
-from common import json_safe
+from common import json_safe, print_table
 
 import solver
 from solver.core.linalg import HAVE_CHOLMOD
@@ -179,11 +179,7 @@ def table(title: str, rows: list[dict], cols: list[tuple[str, str]]) -> None:
         return
     cells = [[fmt(r.get(k)) for k, _ in cols] for r in rows]
     heads = [h for _, h in cols]
-    w = [max(len(h), *(len(c[i]) for c in cells)) for i, h in enumerate(heads)]
-    print("  ".join(h.rjust(w[i]) for i, h in enumerate(heads)))
-    print("  ".join("-" * x for x in w))
-    for c in cells:
-        print("  ".join(s.rjust(w[i]) for i, s in enumerate(c)))
+    print_table(heads, cells)
     sys.stdout.flush()
 
 

@@ -44,7 +44,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from common import json_safe
+from common import json_safe, print_table
 
 import solver
 from solver.cases import setup4
@@ -96,11 +96,7 @@ def fmt(v) -> str:
 def table(rows: list[dict], cols: list[tuple[str, str]]) -> None:
     cells = [[fmt(r.get(k)) for k, _ in cols] for r in rows]
     heads = [h for _, h in cols]
-    w = [max(len(h), *(len(c[i]) for c in cells)) for i, h in enumerate(heads)]
-    print("  ".join(h.rjust(w[i]) for i, h in enumerate(heads)))
-    print("  ".join("-" * x for x in w))
-    for c in cells:
-        print("  ".join(s.rjust(w[i]) for i, s in enumerate(c)))
+    print_table(heads, cells)
 
 
 def main(argv=None) -> int:

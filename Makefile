@@ -8,7 +8,7 @@ PORT    ?= 8000
 LINTED  := solver server gh_client tests bench docs
 TYPED   := solver server
 
-.PHONY: test serve lint bench venv cholmod clean
+.PHONY: test serve lint bench venv cholmod web chromium clean
 
 # pip's output (setuptools' warnings about the editable build, ~60 lines) goes to
 # $(VENV)/install.log and is shown only when the install fails.
@@ -45,13 +45,42 @@ cholmod: $(VPY)
 	if $(VPY) -c "import sksparse.cholmod" 2>/dev/null; then echo "cholmod: available"; \
 	else echo "cholmod: not available; using SciPy SuperLU"; fi
 
+# The web page's front-end libraries (three.js from the npm registry, web/package-lock.json)
+# into web/node_modules, which server/routers/page.py serves at /web/vendor/. npm ci runs
+# when node_modules is missing or older than the lock file; its output goes to
+# web/npm-ci.log, shown only when it fails. Without npm the page at / says to run make web.
+WEB_STAMP := web/node_modules/.package-lock.json
+WEB_LOG   := web/npm-ci.log
+
+web: $(WEB_STAMP)
+
+$(WEB_STAMP): web/package.json web/package-lock.json
+	@if ! command -v npm >/dev/null; then \
+		echo "web: npm not found; install Node.js and npm, then run make web (until then / says so)"; exit 0; fi; \
+	echo "web: installing the page's front-end libraries (npm ci in web/)"; \
+	(cd web && npm ci --no-audit --no-fund --loglevel=error) >$(WEB_LOG) 2>&1 \
+		|| { cat $(WEB_LOG); echo "error: npm ci in web/ failed (log: $(WEB_LOG))"; exit 1; }; \
+	touch $(WEB_STAMP)
+
+# Debian's Chromium for the browser tests (tests/browser: Playwright drives it; no browser
+# download). Best effort, as root with apt; without it those tests skip. NO_CHROMIUM=1 skips.
+chromium:
+	@if [ -n "$$NO_CHROMIUM" ]; then echo "chromium: skipped (NO_CHROMIUM set)"; exit 0; fi; \
+	if [ -x /usr/bin/chromium ]; then exit 0; fi; \
+	if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null; then \
+		echo "chromium: installing Debian's chromium (apt, for the browser tests)"; \
+		(apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium) >/dev/null 2>&1 || true; \
+	fi; \
+	if [ -x /usr/bin/chromium ]; then echo "chromium: available"; \
+	else echo "chromium: not available; the browser tests (tests/browser) will skip"; fi
+
 # Static checks first (ruff, then mypy); any finding fails the target.
-test: $(STAMP)
+test: $(STAMP) web chromium
 	$(VPY) -m ruff check $(LINTED)
 	$(VPY) -m mypy $(TYPED)
 	$(VPY) -m pytest -q
 
-serve: $(STAMP)
+serve: $(STAMP) web
 	$(VPY) -m server --port $(PORT)
 
 lint: $(STAMP)
@@ -62,6 +91,9 @@ bench: $(STAMP)
 	$(VPY) bench/solver_scaling.py --quick
 	$(VPY) bench/simulate.py --quick
 	$(VPY) bench/initial_guess.py
+	$(VPY) bench/fit.py --quick
+	$(VPY) bench/interactive.py --no-hops
+	$(VPY) bench/vs_libshell.py --sizes 441,1681
 
 clean:
 	rm -rf $(VENV) .pytest_cache

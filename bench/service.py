@@ -81,12 +81,14 @@ def free_port() -> int:
 
 
 class Server:
-    def __init__(self, workers: int):
+    """``python -m server`` on a free loopback port; ``env``: extra ``MORPH_*`` settings."""
+
+    def __init__(self, workers: int, env: dict | None = None):
         self.tmp = tempfile.TemporaryDirectory(prefix="morph-bench-")
         self.port = free_port()
         self.url = f"http://127.0.0.1:{self.port}"
         env = dict(os.environ, MORPH_DATA_DIR=str(Path(self.tmp.name) / "data"),
-                   MORPH_LOG_LEVEL="warning", MORPH_MAX_QUEUED="256")
+                   MORPH_LOG_LEVEL="warning", MORPH_MAX_QUEUED="256", **(env or {}))
         self.log = open(Path(self.tmp.name) / "server.log", "wb")
         self.proc = subprocess.Popen(
             [sys.executable, "-m", "server", "--port", str(self.port), "--workers", str(workers),

@@ -23,7 +23,7 @@ import solver
 from . import docs, hops, logs
 from .config import Settings
 from .middleware import ApiKey, BodyLimit, HopsErrors, RequestLog
-from .routers import health, jobs, openapi, schema, simulate, sweeps
+from .routers import fits, health, jobs, openapi, page, schema, simulate, sweeps
 from .service import SolveService
 from .sweeps import SweepService
 
@@ -71,7 +71,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.include_router(simulate.router)
     app.include_router(jobs.router)
     app.include_router(sweeps.router)
+    app.include_router(fits.router)  # POST /v1/fits (docs/fit.md)
     app.include_router(hops.router)
+    app.include_router(page.router)  # GET /: the web page (docs/web.md)
 
     openapi.install(app)
     docs.install(app)

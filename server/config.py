@@ -94,6 +94,8 @@ class Settings:
     log_level: str = "info"
     #: multiprocessing start method for solve workers ("forkserver", "spawn", "fork")
     start_method: str = "forkserver"
+    #: recent equilibria kept to warm-start solves on the same mesh (0: off)
+    warm_starts: int = 32
 
     @classmethod
     def from_env(cls, environ=None, **overrides) -> Settings:
@@ -144,6 +146,8 @@ class Settings:
             raise ValueError("worker_max_memory_mb must be 0 (no cap) or a number of MB")
         if self.max_queued < 0:
             raise ValueError("max_queued must be at least 0")
+        if self.warm_starts < 0:
+            raise ValueError("warm_starts must be at least 0 (0 turns warm starts off)")
         for name in ("result_ttl_s", "job_timeout_s", "sync_timeout_s"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be positive")
@@ -153,7 +157,7 @@ ENV = {f.name: "MORPH_" + f.name.upper() for f in dataclasses.fields(Settings)}
 
 _INT = {"port", "workers", "max_body_bytes", "sync_max_vertices", "max_vertices", "max_queued",
         "max_points", "max_holes", "max_plies", "max_pixels", "max_cutters",
-        "worker_max_memory_mb"}
+        "worker_max_memory_mb", "warm_starts"}
 _FLOAT = {"result_ttl_s", "job_timeout_s", "sync_timeout_s", "cancel_grace_s"}
 
 

@@ -31,7 +31,11 @@ from . import logs
 from .scenes import BodyTooLarge, too_large_body
 
 #: paths served without an API key
-OPEN_PATHS = frozenset({"/healthz", "/docs", "/docs/oauth2-redirect", "/redoc", "/openapi.json"})
+OPEN_PATHS = frozenset({"/healthz", "/docs", "/docs/oauth2-redirect", "/redoc", "/openapi.json",
+                        "/"})
+#: prefixes of paths served without an API key: the web page's static files
+#: (server/routers/page.py; the page sends the key on its API calls)
+OPEN_PREFIXES = ("/web/",)
 #: the Hops function list (its Function Source); functions are below it
 HOPS_PREFIX = "/hops"
 #: where current Hops posts every solve: the server's root, whatever the function's path
@@ -141,9 +145,9 @@ class BodyLimit:
 
 class ApiKey:
     """401 unless the request carries the key (``X-API-Key: k`` or ``Authorization: Bearer k``;
-    on Hops POSTs also ``RhinoComputeKey: k``, the header Hops sends); :data:`OPEN_PATHS`, the
-    Hops GETs (``/hops``, ``/hops/...``: Hops never sends a key on them) and CORS preflights
-    pass."""
+    on Hops POSTs also ``RhinoComputeKey: k``, the header Hops sends); :data:`OPEN_PATHS`,
+    paths under :data:`OPEN_PREFIXES`, the Hops GETs (``/hops``, ``/hops/...``: Hops never
+    sends a key on them) and CORS preflights pass."""
 
     def __init__(self, app, key: str):
         self.app = app
@@ -166,7 +170,8 @@ class ApiKey:
             return await self.app(scope, receive, send)
         path = scope.get("path", "")
         hops = is_hops_path(path)
-        if (path in OPEN_PATHS or scope.get("method") == "OPTIONS" or (hops and _hops_get(scope))
+        if (path in OPEN_PATHS or path.startswith(OPEN_PREFIXES) or scope.get("method") == "OPTIONS"
+                or (hops and _hops_get(scope))
                 or self._ok(scope.get("headers", []), hops)):
             return await self.app(scope, receive, send)
         if hops:

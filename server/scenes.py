@@ -22,6 +22,7 @@ from __future__ import annotations
 import asyncio
 import json
 from dataclasses import dataclass
+from typing import cast
 
 from fastapi import HTTPException, Request
 
@@ -90,6 +91,35 @@ def _depth_ok(obj) -> bool:
 
 def _detail(loc, msg, typ):
     return [{"loc": ["body", *loc], "msg": msg, "type": typ}]
+
+
+def json_object(body: bytes, what: str, outline: str) -> dict:
+    """The body of a request that is not a scene (a sweep spec, a fit problem) as a JSON
+    object: 400 when it is empty or not JSON, 422 when it is another value or nested over
+    :data:`MAX_DEPTH` levels. ``what`` names it ("sweep spec"), ``outline`` shows its shape."""
+    if not body.strip():
+        raise HTTPException(400, f"The request body is empty; send a {what} as JSON.")
+    try:
+        data = json.loads(body)
+    except RecursionError:
+        raise HTTPException(400, "The request body is nested too deeply.") from None
+    except ValueError as exc:
+        raise HTTPException(400, f"The request body is not valid JSON: {exc}.") from None
+    if not isinstance(data, dict):
+        raise HTTPException(422, _detail((), f"The {what} must be a JSON object ({outline}).",
+                                         "model_type"))
+    if not _depth_ok(data):
+        raise HTTPException(422, _detail((), f"The {what} is nested too deeply.",
+                                         "value_error.depth"))
+    return data
+
+
+def moved_under(exc: HTTPException, *prefix) -> HTTPException:
+    """A scene error's 4xx with its detail's paths moved under ``prefix`` (``"scene"`` of a
+    sweep spec, ``"scenes", k`` of a fit problem)."""
+    items = cast(list[dict], exc.detail)  # the detail list of a scene error
+    detail = [{**d, "loc": ["body", *prefix, *d["loc"][1:]]} for d in items]
+    return HTTPException(exc.status_code, detail)
 
 
 #: the setting behind each scene size limit (solver.scene.limits.Limits field -> env name)

@@ -24,6 +24,10 @@ Workers get a BLAS/OpenMP thread cap (:mod:`server.threads`) however they start;
 server that died is started again in a thread while the solves wait queued
 (:func:`_forkserver_dead`), not inside the next start on the event loop. A worker that dies
 without a result is reported by its cause (:func:`exit_cause`: the signal, the exit code).
+
+Warm starts: a converged worker sends its equilibrium before its answer; it is kept by the
+scene's mesh key (:mod:`server.warm_cache`, ``settings.warm_starts`` entries) and handed to
+the next solve of a scene with that key (sync, job or Hops alike), which starts from it.
 """
 
 from __future__ import annotations
@@ -47,6 +51,7 @@ from pathlib import Path
 from . import datalock, logs, threads, worker
 from .config import Settings
 from .store import TERMINAL, Store
+from .warm_cache import WarmCache
 
 EMPTY_PROGRESS = {"iteration": 0, "residual": None, "energy": None, "elapsed_s": 0.0}
 MSG_INTERRUPTED_RUNNING = ("The server stopped while this job was running; its result was "
@@ -108,6 +113,9 @@ class Task:
     future: asyncio.Future | None = None
     subscribers: list = field(default_factory=list)
     threads: dict | None = None  # what the worker reported running with (server.threads)
+    warm_key: str | None = None  # the scene's mesh key (server.warm_cache)
+    work: str = "simulate"  # "simulate" | "fit" (a fit problem in ``scene``, server.fit_worker)
+    time_limit_s: float | None = None  # a fit's own time limit (the Hops budget)
 
 
 def new_id() -> str:
@@ -136,9 +144,7 @@ def worker_context(method: str, workers: int) -> multiprocessing.context.BaseCon
         method = "forkserver" if "forkserver" in methods else "spawn"
     ctx = multiprocessing.get_context(method)
     if method == "forkserver":
-        ctx.set_forkserver_preload(["server.worker", "server.threads", "threadpoolctl",
-                                    "solver", "solver.simulate", "server.exports", "trimesh",
-                                    "rhino3dm"])
+        ctx.set_forkserver_preload(["server.preload"])
     _CONTEXTS[key] = ctx
     return ctx
 
@@ -199,6 +205,8 @@ class SolveService:
         self._restarting = False  # the fork server is being started again (_pump waits)
         self.started_at = time.time()
         self.counters: collections.Counter = collections.Counter()
+        #: recent equilibria by mesh key, for warm starts (server.warm_cache)
+        self.warm = WarmCache(settings.warm_starts)
 
     @property
     def loop(self) -> asyncio.AbstractEventLoop:
@@ -297,10 +305,11 @@ class SolveService:
 
     # -- submitting -----------------------------------------------------------------------
 
-    def submit_job(self, scene: dict, *, units: str, estimate: int) -> Task:
+    def submit_job(self, scene: dict, *, units: str, estimate: int,
+                   work: str = "simulate") -> Task:
         self._admit()
         t = Task(id=new_id(), kind="job", scene=scene, fmt="json", units=units,
-                 estimate=estimate)
+                 estimate=estimate, work=work)
         self.store.insert({"id": t.id, "state": "queued", "message": "",
                            "created_at": t.created_at, "progress": None,
                            "info": self._info(t)})
@@ -311,11 +320,15 @@ class SolveService:
         return t
 
     async def solve(self, scene: dict, *, fmt: str, units: str, estimate: int,
-                    disconnected=None) -> SyncOutcome:
+                    disconnected=None, work: str = "simulate",
+                    time_limit_s: float | None = None) -> SyncOutcome:
         """Run a synchronous solve; ``disconnected()`` returns an awaitable that completes
-        when the client leaves (the solve is then stopped)."""
+        when the client leaves (the solve is then stopped). ``work="fit"``: ``scene`` is a
+        fit problem, stopped by itself after ``time_limit_s`` (the payload is its
+        FitResult JSON)."""
         self._admit()
-        t = Task(id=new_id(), kind="sync", scene=scene, fmt=fmt, units=units, estimate=estimate)
+        t = Task(id=new_id(), kind="sync", scene=scene, fmt=fmt, units=units, estimate=estimate,
+                 work=work, time_limit_s=time_limit_s)
         t.future = self.loop.create_future()
         self._pending.append(t)
         self.counters["sync"] += 1
@@ -335,6 +348,8 @@ class SolveService:
 
     def _info(self, t: Task) -> dict:
         info: dict = {"units": t.units, "estimated_vertices": t.estimate}
+        if t.work != "simulate":
+            info["kind"] = t.work
         if t.pid is not None:
             info["worker_pid"] = t.pid
         return info
@@ -387,12 +402,17 @@ class SolveService:
         r, w = self.ctx.Pipe(duplex=False)
         ev = self.ctx.Event()
         job = t.kind == "job"
+        if t.scene is not None and t.work == "simulate":
+            t.warm_key = self.warm.key(t.scene)
         kwargs = dict(
             max_vertices=s.max_vertices, fmt=t.fmt, units=t.units,
             out_path=str(self.store.result_path(t.id)) if job else None,
             tmp_dir=str(self.store.tmp) if job else None,
             max_memory_mb=s.worker_memory_mb, estimate=t.estimate,
+            start=self.warm.get(t.warm_key),
         )
+        if t.work != "simulate":  # a fit (server.fit_worker)
+            kwargs.update(work=t.work, time_limit_s=t.time_limit_s)
         # typeshed declares Process on each concrete context, not on BaseContext
         # the entry applies the thread cap in the worker; the start's environment carries it
         # to a fork server that this start (re)launches (server.threads)
@@ -446,6 +466,8 @@ class SolveService:
             self._notify(t, "progress", msg[1])
         elif msg[0] == "threads":  # server.threads.run, before the solve
             t.threads = msg[1]
+        elif msg[0] == "warm":  # the worker's converged state, before its answer
+            self.warm.put(t.warm_key, msg[1])
         else:
             t.outcome = msg
 
@@ -661,6 +683,8 @@ def public_record(rec: dict, ttl_s: float) -> dict:
         "result_url": f"/v1/jobs/{job_id}/result" if rec["state"] == "done" else None,
         "result": info.get("result"),
     }
+    if info.get("kind"):  # a fit job (POST /v1/fits)
+        out["kind"] = info["kind"]
     return out
 
 

@@ -52,12 +52,20 @@ def _int(value: str | None) -> int | None:
     return n if n >= 1 else None
 
 
+_CONTROLLER: list = []
+
+
 def _controller():
-    try:
-        from threadpoolctl import ThreadpoolController
-    except ImportError:  # pragma: no cover - threadpoolctl is a server dependency
-        return None
-    return ThreadpoolController()  # scans the loaded libraries once
+    """The process's ThreadpoolController, made once: its scan of the loaded libraries
+    takes ~7 ms, so the fork server makes it when it preloads this module and every
+    worker forked from it inherits it (the workers load no thread pool of their own)."""
+    if not _CONTROLLER:
+        try:
+            from threadpoolctl import ThreadpoolController
+        except ImportError:  # pragma: no cover - threadpoolctl is a server dependency
+            return None
+        _CONTROLLER.append(ThreadpoolController())  # scans the loaded libraries once
+    return _CONTROLLER[0]
 
 
 def apply(values: dict[str, str], controller=None) -> None:
@@ -73,8 +81,15 @@ def apply(values: dict[str, str], controller=None) -> None:
         caps["blas"] = blas
     if omp is not None:
         caps["openmp"] = omp
-    if caps:
-        ctl.limit(limits=caps)  # for the rest of this process (not used as a context)
+    # Only pools over their cap are limited: setting OpenBLAS' thread count in a forked
+    # worker (to any value, even the one it has) makes the next solve ~70 ms slower
+    # (measured on setup 1 at preview: 180-200 ms against 110), and a fork server started
+    # with the variables (start_env) already runs every pool at its cap.
+    over = {api: n for api, n in caps.items()
+            if any(int(p.get("num_threads") or 0) > n for p in ctl.info()
+                   if p.get("user_api") == api)}
+    if over:
+        ctl.limit(limits=over)  # for the rest of this process (not used as a context)
 
 
 def _exec_environ() -> dict[str, str] | None:

@@ -5,6 +5,8 @@ The parent (:mod:`server.service`) starts :func:`run` in a fresh process from a
 costs a fork, not an import. Messages go back through a one-way pipe:
 
 - ``("progress", {"iteration", "residual", "energy", "elapsed_s"})`` every Newton iteration;
+- ``("warm", WarmStart)`` once a solve converged: its equilibrium, for the parent's
+  warm-start cache (:mod:`server.warm_cache`);
 - then exactly one of ``("done", meta, payload)``, ``("invalid", detail)`` (a 422 detail list:
   the scene passed the server's checks but the solver refused it; or the solve ran out of
   memory, a detail at ``["body", "mesh"]`` of type ``value_error.out_of_memory``) or
@@ -160,13 +162,16 @@ def _meta(result: dict, n_bytes: int | None) -> dict:
 
 def run(conn, cancel_event, scene: dict, *, max_vertices: int, fmt: str, units: str,
         out_path: str | None, tmp_dir: str | None, max_memory_mb: int | None = None,
-        estimate: int | None = None) -> None:
+        estimate: int | None = None, start=None, work: str = "simulate",
+        time_limit_s: float | None = None) -> None:
     """Simulate ``scene``; report through ``conn`` (see the module doc).
 
     ``max_memory_mb``: the address-space cap (None: from the environment, see
     :func:`_configured_memory_mb`; 0: none). ``estimate``: the scene's estimated vertices,
-    for the out-of-memory message. The scene's size limits were checked by the server
-    before the solve was queued, so the solver does not count them again.
+    for the out-of-memory message. ``start``: a :class:`solver.WarmStart` from the
+    server's cache, or None. The scene's size limits were checked by the server
+    before the solve was queued, so the solver does not count them again. ``work="fit"``:
+    ``scene`` is a fit problem, run by :func:`server.fit_worker.run_fit` (``time_limit_s``).
     """
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the server decides when a solve stops
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
@@ -174,8 +179,14 @@ def run(conn, cancel_event, scene: dict, *, max_vertices: int, fmt: str, units: 
     cap = cap_memory(_configured_memory_mb() if max_memory_mb is None else max_memory_mb)
     oom = False
     try:
-        oom = not _solve(conn, cancel_event, scene, max_vertices=max_vertices, fmt=fmt,
-                         units=units, out_path=out_path, tmp_dir=tmp_dir)
+        if work == "fit":
+            from .fit_worker import run_fit
+
+            run_fit(conn, cancel_event, scene, max_vertices=max_vertices, out_path=out_path,
+                    tmp_dir=tmp_dir, time_limit_s=time_limit_s)
+        else:
+            oom = not _solve(conn, cancel_event, scene, max_vertices=max_vertices, fmt=fmt,
+                             units=units, out_path=out_path, tmp_dir=tmp_dir, start=start)
     except BaseException as exc:  # report everything; the parent logs it
         if _is_out_of_memory(exc):
             oom = True  # reported below, once the failed solve's arrays are released
@@ -200,7 +211,7 @@ def run(conn, cancel_event, scene: dict, *, max_vertices: int, fmt: str, units: 
 
 
 def _solve(conn, cancel_event, scene: dict, *, max_vertices: int, fmt: str, units: str,
-           out_path: str | None, tmp_dir: str | None) -> bool:
+           out_path: str | None, tmp_dir: str | None, start=None) -> bool:
     """The solve, its export and its report; False if it ran out of memory (the arrays of
     the failed solve are released when this returns)."""
     import solver
@@ -214,7 +225,8 @@ def _solve(conn, cancel_event, scene: dict, *, max_vertices: int, fmt: str, unit
 
     try:
         res = solver.simulate(scene, progress=progress, cancel=cancel_event.is_set,
-                              max_vertices=max_vertices, limits=NO_LIMITS)
+                              max_vertices=max_vertices, limits=NO_LIMITS, start=start)
+        warm = res.warm_start()
         result = res.to_dict()
         del res
         data = exports.render(result, fmt, units=units)
@@ -225,6 +237,8 @@ def _solve(conn, cancel_event, scene: dict, *, max_vertices: int, fmt: str, unit
         if _is_out_of_memory(exc):
             return False
         raise
+    if warm is not None:  # for the server's warm-start cache, before the answer
+        conn.send(("warm", warm))
     if out_path is None:
         conn.send(("done", _meta(result, len(data)), data))
     else:

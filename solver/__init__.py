@@ -15,6 +15,7 @@ Subpackages, in pipeline order: :mod:`solver.scene` (schema, checks, errors),
 from . import terms
 from .core.newton import MinimizeResult, minimize
 from .core.system import System
+from .fit import FitResult, fit
 from .geometry.meshing import estimate_vertices
 from .result import Result
 from .scene.checks import parse_scene
@@ -22,7 +23,9 @@ from .scene.errors import SceneError
 from .scene.schema import Scene
 from .simulate import simulate
 from .sweep import sweep
+from .warm_start import WarmStart, mesh_key
 
-__all__ = ["MinimizeResult", "Result", "Scene", "SceneError", "System", "estimate_vertices",
-           "minimize", "parse_scene", "simulate", "sweep", "terms"]
+__all__ = ["FitResult", "MinimizeResult", "Result", "Scene", "SceneError", "System",
+           "WarmStart", "estimate_vertices", "fit", "mesh_key", "minimize", "parse_scene",
+           "simulate", "sweep", "terms"]
 __version__ = "0.1.0"

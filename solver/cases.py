@@ -512,6 +512,19 @@ def _rect(kind, length, width, plies):
             "plies": plies}
 
 
+def libshell_square(*, thickness=0.01, mesh=None):
+    """libshell's own case (Chen et al. 2018; issue 13): a 1 x 1 m square, isotropic
+    E = 1 Pa, nu = 0.3, two plies of ``thickness``/2 at -45/+45, each shrinking 1 % across
+    its fibers. libshell (MidedgeAngleTan, 41 x 41 grid) gives a mean dominant curvature
+    of 1.0385 /m at ``thickness`` 0.01."""
+    s = {"units": "m", "surface": {"kind": "plate", "length": 1, "width": 1},
+         "plies": [ply(thickness=thickness / 2, material=isotropic(1e-6), angle=a,
+                       shrinkage=0.01) for a in (-45, 45)]}
+    if mesh is not None:
+        s["mesh"] = {"preset": mesh} if isinstance(mesh, str) else mesh
+    return s
+
+
 #: name -> factory (without ``mesh``) of the slender panels of bench/slender.py
 SLENDER_CASES = {
     "plate20_0_45": lambda: _rect("plate", 20, 20, [_carbon(0, 0.01), _carbon(45, 0.01)]),

@@ -9,10 +9,18 @@ iterate with an honest status).
 
 from __future__ import annotations
 
-from typing import Annotated, Literal
+from typing import Annotated, Any, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, PlainSerializer, PlainValidator, WithJsonSchema
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    PlainSerializer,
+    PlainValidator,
+    PrivateAttr,
+    WithJsonSchema,
+)
 
 
 def _tolist(a: np.ndarray) -> list:
@@ -140,9 +148,20 @@ class Result(_Model):
     diagnostics: dict = Field(default_factory=dict,
                               description="solver details: term costs, load steps, backend")
 
+    # the full converged state for warm starts (solver.warm_start); not part of the wire
+    _warm: Any = PrivateAttr(default=None)
+
     @property
     def success(self) -> bool:
         return self.status == "converged"
+
+    def warm_start(self):
+        """The :class:`~solver.warm_start.WarmStart` of this result (None unless it
+        converged): pass it, or the result itself, as ``simulate(scene, start=...)``."""
+        return self._warm
+
+    def set_warm_start(self, warm) -> None:
+        self._warm = warm
 
     def to_dict(self) -> dict:
         """The wire-format dict (JSON-ready)."""

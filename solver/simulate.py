@@ -23,36 +23,98 @@ with residual 0.
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass
 
 import numpy as np
+from shapely.geometry import Polygon
 
 from . import effects
 from .analysis import analyze, energy_terms
 from .core.continuation import solve
 from .error_estimate import richardson_estimate
 from .geometry.intersection import self_intersections
-from .geometry.meshing import build_mesh
+from .geometry.meshing import PanelMesh, build_mesh
 from .geometry.panel import panel_polygon
 from .initial_guess import linear_guess
 from .laminate.clt import Laminate, laminate, plane_stress_Q
 from .laminate.fields import PlyFields, eigenstrains, ply_fields
-from .laminate.model import build_shell_model
+from .laminate.model import ShellModel, build_shell_model
 from .result import Result
 from .scene.checks import parse_scene
 from .scene.errors import SceneError
 from .scene.limits import Limits
 from .scene.schema import Scene
+from .warm_start import WarmStart, as_warm_start, branch_report, choose_start
 
-__all__ = ["DEFAULT_MAX_VERTICES", "simulate"]
+__all__ = ["DEFAULT_MAX_VERTICES", "Setup", "build_laminate", "prepare", "simulate"]
 
 DEFAULT_MAX_VERTICES = 200_000
 STRESS_SCALE = {"mm": 1.0, "cm": 100.0, "m": 1.0e6}  # N/unit^2 per MPa
 LENGTH_M = {"mm": 1e-3, "cm": 1e-2, "m": 1.0}  # metres per unit
 
 
+@dataclass
+class Setup:
+    """Everything built before the solve (:func:`prepare`); read by :func:`simulate` and by
+    callers that need the model itself (e.g. the adjoint of :mod:`solver.fit`).
+
+    Attributes
+    ----------
+    scene : the parsed :class:`~solver.scene.schema.Scene`.
+    active : the scene's active effects (:mod:`solver.effects`).
+    panel : the flat panel polygon (shapely).
+    mesh : the :class:`~solver.geometry.meshing.Mesh`.
+    fields : the per-face :class:`~solver.laminate.fields.PlyFields`.
+    laminate : the per-face :class:`~solver.laminate.clt.Laminate`.
+    model : the :class:`~solver.laminate.model.ShellModel` with every effect's terms.
+    build : the :class:`~solver.effects.Build`: start ``X0`` (N, 3), held DOFs ``fixed``.
+    force_scale : the residual's force scale (module docstring).
+    guess : True when ``X0`` is the linear-theory start.
+    build_s : seconds spent building.
+    """
+
+    scene: Scene
+    active: list
+    panel: Polygon
+    mesh: PanelMesh
+    fields: PlyFields
+    laminate: Laminate
+    model: ShellModel
+    build: effects.Build
+    force_scale: float
+    guess: bool
+    build_s: float
+
+
+def prepare(scene, *, max_vertices: int | None = None, limits: Limits | None = None,
+            initial_guess: str = "linear") -> Setup:
+    """Parse, mesh and build the system of ``scene`` (every step of :func:`simulate`
+    before the solve); raises :class:`SceneError` for bad input."""
+    if initial_guess not in ("linear", "flat"):
+        raise ValueError("initial_guess must be 'linear' or 'flat'")
+    t0 = time.perf_counter()
+    sc = parse_scene(scene, limits=limits)
+    active = effects.active(sc.effects)
+    for fx in active:
+        fx.check(sc)
+    panel = panel_polygon(sc)
+    points, segments = _mesh_constraints(active)
+    mesh = build_mesh(sc, max_vertices=max_vertices or DEFAULT_MAX_VERTICES,
+                      extra_points=points, extra_segments=segments)
+    fields = ply_fields(sc, mesh)
+    lam = build_laminate(sc, fields, active)
+    model = build_shell_model(mesh.vertices, mesh.faces, lam)
+    guess = initial_guess == "linear" and not any(fx.flat_start for fx in active)
+    build = _build(sc, model, fields, lam, guess, active)
+    scale = _force_scale(model, build)
+    return Setup(sc, active, panel, mesh, fields, lam, model, build, scale, guess,
+                 time.perf_counter() - t0)
+
+
 def simulate(scene, *, progress=None, cancel=None, max_vertices: int | None = None,
              initial_guess: str = "linear", linear_solver: str = "auto",
-             continuation: bool = True, limits: Limits | None = None) -> Result:
+             continuation: bool = True, limits: Limits | None = None,
+             start: Result | WarmStart | None = None) -> Result:
     """Simulate the cured shape of a panel.
 
     Parameters
@@ -76,6 +138,13 @@ def simulate(scene, *, progress=None, cancel=None, max_vertices: int | None = No
     continuation : bool
         Ramp the eigenstrain in load steps when plain Newton fails (default True;
         False only for comparisons).
+    start : Result or WarmStart, optional
+        A warm start: a previous result (or its :meth:`Result.warm_start`) of a scene
+        with the same mesh, e.g. the same panel at other angles, thicknesses or
+        shrinkages. Newton starts from that equilibrium instead of ``initial_guess``.
+        When the meshes differ, the start is not used and ``diagnostics["start"]`` says
+        why. The tolerance means the same either way: the residual's scale is that of
+        the flat panel, not of the start.
 
     Returns
     -------
@@ -88,30 +157,20 @@ def simulate(scene, *, progress=None, cancel=None, max_vertices: int | None = No
         :class:`solver.scene.limits.SceneTooLarge` for a scene over a size limit or a mesh
         over ``max_vertices``.
     """
-    if initial_guess not in ("linear", "flat"):
-        raise ValueError("initial_guess must be 'linear' or 'flat'")
     t0 = time.perf_counter()
-    sc = parse_scene(scene, limits=limits)
-    active = effects.active(sc.effects)
-    for fx in active:
-        fx.check(sc)
-    panel = panel_polygon(sc)
-    points, segments = _mesh_constraints(active)
-    mesh = build_mesh(sc, max_vertices=max_vertices or DEFAULT_MAX_VERTICES,
-                      extra_points=points, extra_segments=segments)
-    fields = ply_fields(sc, mesh)
-    lam = _laminate(sc, fields, active)
-    model = build_shell_model(mesh.vertices, mesh.faces, lam)
-    guess = initial_guess == "linear" and not any(fx.flat_start for fx in active)
-    build = _build(sc, model, fields, lam, guess, active)
-    scale = _force_scale(model, build)
+    st = prepare(scene, max_vertices=max_vertices, limits=limits, initial_guess=initial_guess)
+    sc, model, mesh, build, scale = st.scene, st.model, st.mesh, st.build, st.force_scale
+    cold = "linear" if st.guess else "flat"
+    warm = as_warm_start(start)
+    X0, start_info = (build.X0, None) if start is None else choose_start(
+        warm, model, build, cold)
     t_build = time.perf_counter() - t0
 
     t1 = time.perf_counter()
-    keep_start = not guess or any(fx.keep_start for fx in active)
+    keep_start = not st.guess or any(fx.keep_start for fx in st.active)
 
     def start_for_load(t):
-        return build.X0 if keep_start else _guess(model, lam, t)
+        return build.X0 if keep_start else _guess(model, st.laminate, t)
 
     def callback(info):
         if progress is not None:
@@ -119,14 +178,14 @@ def simulate(scene, *, progress=None, cancel=None, max_vertices: int | None = No
                           energy=info["energy"], elapsed_s=time.perf_counter() - t0))
         return bool(cancel()) if cancel is not None else False
 
-    res, cont = solve(model.system, build.X0, set_load=model.shell.set_load,
+    res, cont = solve(model.system, X0, set_load=model.shell.set_load,
                       tol=sc.solver.tolerance, max_iter=sc.solver.max_iterations,
                       callback=callback, force_scale=scale, linear_solver=linear_solver,
                       fixed=build.fixed, start_for_load=start_for_load, enabled=continuation)
     t_solve = time.perf_counter() - t1
 
     t2 = time.perf_counter()
-    an = analyze(res.x[: model.n_mesh], model, panel)
+    an = analyze(res.x[: model.n_mesh], model, st.panel)
     terms = energy_terms(model, res.x)
     warnings = _warnings(res.x[: model.n_mesh], mesh.faces, sc.units)
     t_analysis = time.perf_counter() - t2
@@ -136,9 +195,11 @@ def simulate(scene, *, progress=None, cancel=None, max_vertices: int | None = No
                                        max_vertices=max_vertices, initial_guess=initial_guess,
                                        linear_solver=linear_solver, continuation=continuation,
                                        limits=limits)
+    if warm is not None and start_info is not None and start_info["used"]:
+        start_info.update(branch_report(warm, an.summary))
     curv = an.curvature
     x = res.x[: model.n_mesh]
-    return Result.model_validate(dict(
+    result = Result.model_validate(dict(
         version=1, status=res.status, message=res.message, iterations=res.nit,
         residual=float(res.residual),
         energy=dict(total=float(res.energy), terms=terms),
@@ -160,8 +221,14 @@ def simulate(scene, *, progress=None, cancel=None, max_vertices: int | None = No
             solver_timing=res.timing, assembled_terms=res.terms, stable=res.stable,
             initial_guess=initial_guess, load_steps=cont["load_steps"],
             plain_newton_status=cont["plain_status"],
+            start="warm" if start_info and start_info["used"] else cold,
+            warm_start=start_info,
         ),
     ))
+    if res.status == "converged":
+        result.set_warm_start(WarmStart.of(rest=mesh.vertices, faces=mesh.faces, x=res.x,
+                                           summary=an.summary, guess=build.X0))
+    return result
 
 
 def _warnings(x: np.ndarray, faces: np.ndarray, units: str) -> list[str]:
@@ -183,7 +250,7 @@ def _mesh_constraints(active) -> tuple[np.ndarray, list]:
     return points, [s for _, segs in parts for s in segs]
 
 
-def _laminate(sc: Scene, fields: PlyFields, active) -> Laminate:
+def build_laminate(sc: Scene, fields: PlyFields, active) -> Laminate:
     """Each face's CLT stiffness and natural state, from its plies and the effects' stretches."""
     stretch = None
     for fx in active:

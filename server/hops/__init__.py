@@ -1,9 +1,11 @@
-"""Grasshopper Hops: the Morph component as a Hops function at ``/hops/morph``.
+"""Grasshopper Hops: the Morph component as a Hops function at ``/hops/morph``, and the Fit
+function at ``/hops/fit`` (:mod:`.fit`: fiber angles fitted to a target shape).
 
 Include it with ``app.include_router(hops.router)``. Routes (no prefix):
 
 - ``GET /hops`` - the Function Source for Hops' Function Manager: the list of functions this
-  server offers (one), each ``Uri`` relative to ``/hops`` (``/morph``).
+  server offers (``morph``, ``fit``), each ``Uri`` relative to ``/hops`` (``/morph``,
+  ``/fit``).
 - ``GET /hops/morph`` - the function's metadata: ``Description``, ``Inputs`` and ``Outputs``
   (each ``Name``, ``Nickname``, ``Description``, ``ParamType``, ``ResultType``, ``AtLeast``,
   ``AtMost``; inputs also ``Default``), the shape ``ghhops_server`` emits. Hops GETs it twice
@@ -33,6 +35,7 @@ Modules, one concept each:
 - :mod:`.budget` - the time budget, predicted solve time and size checks.
 - :mod:`.outputs` - a result -> the output trees (mesh, curvatures, Status).
 - :mod:`.errors` - bad input -> messages that name the component input.
+- :mod:`.fit` - the Fit function: inputs, outputs, the fit problem, its budget, its outputs.
 - :mod:`.routes` - the APIRouter and its endpoints.
 """
 

@@ -73,17 +73,18 @@ def read_payload(body: bytes, check_pointer: bool) -> dict:
     return payload
 
 
-def pointer_ok(pointer) -> bool:
-    """Whether the request's ``pointer`` names the Morph component (``"morph"``,
+def pointer_ok(pointer, component: str = COMPONENT) -> bool:
+    """Whether the request's ``pointer`` names the function ``component`` (``"morph"``,
     ``"hops/morph"``, ``"/hops/morph"`` or the full URL; missing means morph)."""
     if pointer is None or (isinstance(pointer, str) and not pointer.strip()):
-        return True
+        return component == COMPONENT
     p = str(pointer).strip()
     if "://" in p:
         p = p.split("://", 1)[1]
         p = p[p.find("/"):] if "/" in p else ""
     p = p.split("?", 1)[0].strip("/")
-    return p in (COMPONENT, COMPONENT_URI.strip("/"))
+    uri = COMPONENT_URI.rsplit("/", 1)[0].strip("/") + "/" + component
+    return p in (component, uri)
 
 
 def parse_key(key):
@@ -134,8 +135,10 @@ def _value(item, input_name):
     return value
 
 
-def collect(values) -> tuple[dict, list[str]]:
-    """``values`` -> ({input name: [(key, [python values])]}, warnings)."""
+def collect(values, names=None, component: str = "Morph") -> tuple[dict, list[str]]:
+    """``values`` -> ({input name: [(key, [python values])]}, warnings); ``names``: the
+    function's input names (default Morph's), ``component`` its name for the warnings."""
+    names = INPUT_NAMES if names is None else names
     if not isinstance(values, list):
         raise HopsInputError("Request: 'values' must be a list of inputs "
                              "({\"ParamName\", \"InnerTree\"}).")
@@ -147,22 +150,22 @@ def collect(values) -> tuple[dict, list[str]]:
         name = str(entry.get("ParamName") or "")
         if name.startswith("RH_IN:"):
             name = name.split(":")[-1]
-        if name not in INPUT_NAMES:
-            warnings.append(f"Input '{name}' is not an input of Morph; it was ignored.")
+        if name not in names:
+            warnings.append(f"Input '{name}' is not an input of {component}; it was ignored.")
             continue
         out[name] = [(k, [_value(v, name) for v in items])
                      for k, items in branches(entry.get("InnerTree"))]
     return out, warnings
 
 
-def iteration_path(inputs) -> str:
+def iteration_path(inputs, params=None) -> str:
     """The branch of this iteration's outputs: the path of the first item or list input (in
     the component's order) that is not ``{0}``, else ``{0}``.
 
     Hops sends an item or list input under the path its data has in Grasshopper for the
     iteration (RemoteDefinition.GetPathFromInputData): ``{0;2}`` for the third outline of a
     grafted list. Tree inputs (Angles) come whole and say nothing about the iteration."""
-    for p in INPUTS:
+    for p in (INPUTS if params is None else params):
         if p["AtLeast"] == -1 and p["AtMost"] == -1:  # tree access
             continue
         for key, _ in inputs.get(p["Name"], []):

@@ -1,4 +1,4 @@
-"""The Hops routes: the function list, the Morph function's metadata, and its solve.
+"""The Hops routes: the function list, the Morph and Fit functions' metadata, their solves.
 
 A solve reads the request (:func:`server.hops.scene.prepare`), checks its size against the
 server's synchronous limits (:mod:`server.hops.budget`), runs it in the server's worker pool
@@ -40,9 +40,21 @@ from ..scenes import BodyTooLarge
 from ..service import QueueFull, ShuttingDown, SolveService
 from .budget import ERROR_ESTIMATE_COST, HOPS_TIMEOUT_S, limits, size_check
 from .errors import HopsInputError, detail_messages, hops_advice, sentence
+from .fit import (
+    FIT_COMPONENT,
+    FIT_INPUT_NAMES,
+    FIT_INPUTS,
+    FIT_URI,
+    FitRequest,
+    budget_check,
+    empty_fit_outputs,
+    fit_metadata,
+    prepare_fit,
+    render_fit,
+)
 from .outputs import error_answer, render
 from .params import COMPONENT_URI, FUNCTION_SOURCE, component_metadata
-from .protocol import Reply, answer
+from .protocol import Reply, answer, collect, iteration_path, pointer_ok, read_payload
 from .scene import HopsScene, prepare
 
 __all__ = ["router", "solve_payload"]
@@ -56,12 +68,17 @@ RETRY_SOON_S = 5
 @router.get(FUNCTION_SOURCE, summary="Hops: the functions this server offers")
 async def hops_list() -> list:
     """The Function Source for Hops: each function's ``Uri`` is relative to this path."""
-    return [component_metadata()]
+    return [component_metadata(), fit_metadata()]
 
 
 @router.get(COMPONENT_URI, summary="Hops: the Morph function's inputs and outputs")
 async def hops_morph() -> dict:
     return component_metadata()
+
+
+@router.get(FIT_URI, summary="Hops: the Fit function's inputs and outputs")
+async def hops_fit() -> dict:
+    return fit_metadata()
 
 
 _SOLVE_DOC: dict[str, Any] = dict(
@@ -77,6 +94,14 @@ _SOLVE_DOC: dict[str, Any] = dict(
 @router.post(COMPONENT_URI, **_SOLVE_DOC)
 async def hops_solve_direct(request: Request, service: ServiceDep):
     return await _solve_endpoint(service, request, check_pointer=False)
+
+
+@router.post(FIT_URI, summary="Hops: solve the Fit function",
+             description="Resthopper request -> `{values, errors, warnings}`, as for "
+                         "`/hops/morph`: the top ply's fiber angles fitted to the Target "
+                         "within Hops' time budget (docs/grasshopper.md).")
+async def hops_fit_direct(request: Request, service: ServiceDep):
+    return await _solve_endpoint(service, request, check_pointer=False, function="fit")
 
 
 @router.post(FUNCTION_SOURCE + "/solve", **_SOLVE_DOC)
@@ -166,7 +191,17 @@ async def solve_payload(service: SolveService, request: Request, body: bytes,
                         headers={"Retry-After": str(retry)} if retry else None)
 
 
-async def _solve_endpoint(service: SolveService, request: Request, check_pointer: bool):
+def _names_fit(body: bytes) -> bool:
+    """Whether a solve request's ``pointer`` names the Fit function."""
+    try:
+        payload = json.loads(body)
+    except (ValueError, RecursionError):
+        return False
+    return isinstance(payload, dict) and pointer_ok(payload.get("pointer"), FIT_COMPONENT)
+
+
+async def _solve_endpoint(service: SolveService, request: Request, check_pointer: bool,
+                          function: str = "morph"):
     try:
         body = await request.body()
     except BodyTooLarge:  # the server's body limit: its 413
@@ -176,6 +211,8 @@ async def _solve_endpoint(service: SolveService, request: Request, check_pointer
                             status=400)
     reply = Reply()
     try:
+        if function == "fit" or (check_pointer and await asyncio.to_thread(_names_fit, body)):
+            return await fit_payload(service, request, body, reply)
         return await solve_payload(service, request, body, check_pointer, reply)
     except Exception as exc:  # a bug: 500, in the shape Hops shows, never cached
         try:
@@ -189,3 +226,55 @@ async def _solve_endpoint(service: SolveService, request: Request, check_pointer
         return error_answer([f"The server failed on this request ({type(exc).__name__}: "
                              f"{str(exc)[:300]}); the error has been logged."],
                             reply.warnings, reply.path, status=500)
+
+
+def _fit_error(errors, warnings, path, status: int = 200, headers=None) -> JSONResponse:
+    return answer(empty_fit_outputs("error: " + errors[0], path), list(errors),
+                  list(warnings), status=status, headers=headers)
+
+
+def _prepare_fit(body: bytes, reply: Reply, settings) -> FitRequest:
+    payload = read_payload(body, False)
+    inputs, _ = collect(payload.get("values"), names=FIT_INPUT_NAMES, component="Fit")
+    reply.path = iteration_path(inputs, FIT_INPUTS)
+    return prepare_fit(payload, reply, settings)
+
+
+async def fit_payload(service: SolveService, request: Request, body: bytes,
+                      reply: Reply) -> JSONResponse:
+    """One Hops fit (the body already read): read, check the budget, fit in the worker
+    pool with the budget as its time limit, render."""
+    try:
+        req = await asyncio.to_thread(_prepare_fit, body, reply, service.settings)
+    except (HopsInputError, SceneInputError) as exc:
+        return _fit_error([hops_advice(sentence(str(exc)))], reply.warnings, reply.path)
+    except solver.SceneError as exc:
+        return _fit_error(detail_messages(exc.to_detail()), reply.warnings, reply.path)
+    errors, budget, solves = budget_check(req, service.settings)
+    if errors:
+        return _fit_error(errors, reply.warnings, reply.path)
+    req.problem["options"] = {"max_forward_solves": solves}
+    try:
+        out = await service.solve(req.problem, fmt="json", units=req.problem["scenes"][0]["units"],
+                                  estimate=req.estimate, work="fit", time_limit_s=budget,
+                                  disconnected=lambda: client_gone(request))
+    except QueueFull as exc:
+        return _fit_error([f"The server is busy (every solve worker is taken and the queue "
+                           f"is full); recompute in {exc.retry_after} s."], reply.warnings,
+                          reply.path, status=503,
+                          headers={"Retry-After": str(exc.retry_after)})
+    except ShuttingDown:
+        return _fit_error(["The server is shutting down; recompute once it is back."],
+                          reply.warnings, reply.path, status=503,
+                          headers={"Retry-After": str(RETRY_SOON_S)})
+    if out.kind == "invalid":
+        assert out.detail is not None
+        return _fit_error(detail_messages(out.detail), reply.warnings, reply.path)
+    if out.kind != "done":
+        status = {"timeout": 504, "cancelled": 503, "unavailable": 503}.get(out.kind, 500)
+        return _fit_error([sentence(out.message or f"The fit did not finish ({out.kind}).")],
+                          reply.warnings, reply.path, status=status,
+                          headers={"Retry-After": str(RETRY_SOON_S)} if status == 503 else None)
+    assert out.payload is not None
+    values, w = await asyncio.to_thread(render_fit, req, json.loads(out.payload), reply.path)
+    return answer(values, [], reply.warnings + w)

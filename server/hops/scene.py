@@ -51,6 +51,36 @@ def _pixel_warning(angles) -> str | None:
     return None
 
 
+
+@dataclass(frozen=True)
+class Frame:
+    """What every Hops function reads first: the document's units (``units`` as Hops sent
+    them, their ``label`` and scene ``factor``), the absolute ``tolerance`` (or None) and
+    the Outline input's ``rings``."""
+
+    units: str
+    label: str
+    factor: float
+    tolerance: float | None
+    rings: list
+
+
+def units_and_outline(payload: dict, inputs: dict, warnings: list[str]) -> Frame:
+    """The :class:`Frame` of a Hops request; warnings go to ``warnings``."""
+    raw_units = payload.get("modelunits")
+    if raw_units is None or (isinstance(raw_units, str) and not raw_units.strip()):
+        raw_units = "Millimeters"  # Resthopper's default
+        warnings.append("Units: the request has no modelunits; Millimeters assumed.")
+    _, factor = normalize_units(raw_units)
+    tol = _finite_or_none(payload.get("absolutetolerance"))
+    outline = item(inputs, "Outline", warnings)
+    if outline is None:
+        raise HopsInputError("Outline: no outline given; connect a closed planar curve or a "
+                             "planar surface.")
+    return Frame(raw_units, unit_label(raw_units), factor, tol,
+                 outline_rings(outline, tol, warnings))
+
+
 def build_hops_scene(payload: dict, reply: Reply | None = None
                      ) -> tuple[dict, str, float, list[str]]:
     """A Hops request -> ``(scene dict, document unit label, unit factor, warnings)``.
@@ -64,19 +94,8 @@ def build_hops_scene(payload: dict, reply: Reply | None = None
     inputs, w = collect(payload.get("values"))
     warnings += w
     reply.path = iteration_path(inputs)
-    raw_units = payload.get("modelunits")
-    if raw_units is None or (isinstance(raw_units, str) and not raw_units.strip()):
-        raw_units = "Millimeters"  # Resthopper's default
-        warnings.append("Units: the request has no modelunits; Millimeters assumed.")
-    _, factor = normalize_units(raw_units)
-    label = unit_label(raw_units)
-    tol = _finite_or_none(payload.get("absolutetolerance"))
-
-    outline = item(inputs, "Outline", warnings)
-    if outline is None:
-        raise HopsInputError("Outline: no outline given; connect a closed planar curve or a "
-                             "planar surface.")
-    rings = outline_rings(outline, tol, warnings)
+    fr = units_and_outline(payload, inputs, warnings)
+    raw_units, label, factor, tol, rings = fr.units, fr.label, fr.factor, fr.tolerance, fr.rings
     cutters = cutter_polylines(flat(inputs, "Cutters"), tol, warnings)
     labels = label_points(flat(inputs, "Labels"))
     angles = [(k, v) for k, v in inputs.get("Angles", [])]

@@ -24,4 +24,5 @@ async def healthz(request: Request, svc: ServiceDep) -> dict:
         "uptime_s": round(time.time() - svc.started_at, 3),
         "internal_errors": request.app.state.stats["internal_errors"],
         "solver_errors": svc.counters["solver_errors"],
+        "warm_starts": svc.warm.stats(),
     }

@@ -20,6 +20,7 @@ from ..common import (
     select_fields,
 )
 from ..exports import MEDIA_TYPES, render
+from ..fits import fit_result
 from ..scenes import read_scene
 from ..service import QueueFull, ShuttingDown, SolveService
 from ..store import JOB_ID, write_atomic
@@ -96,6 +97,9 @@ async def events(svc: ServiceDep, job_id: str):
 async def result(svc: ServiceDep, job_id: str,
                  fmt: Annotated[Format, Query(alias="format")] = "json",
                  fields: FieldsQuery = None):
+    fit = svc.record(job_id) if JOB_ID.match(job_id) else None
+    if fit is not None and fit.get("kind") == "fit":  # a FitResult: JSON only (server.fits)
+        return await fit_result(svc, fit, fmt, fields)
     names = parse_fields(fields, fmt)
     rec = _record_or_404(svc, job_id)
     state = rec["state"]

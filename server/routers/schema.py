@@ -1,5 +1,6 @@
-"""``GET /v1/schema/scene`` and ``GET /v1/schema/sweep``: the JSON Schemas of the scene
-(``solver.Scene``) and of the sweep spec (``solver.sweep.SweepSpec``)."""
+"""``GET /v1/schema/scene``, ``GET /v1/schema/sweep`` and ``GET /v1/schema/fit``: the JSON
+Schemas of the scene (``solver.Scene``), of the sweep spec (``solver.sweep.SweepSpec``) and
+of the fit problem (``solver.fit.FitProblem``)."""
 
 from __future__ import annotations
 
@@ -7,6 +8,7 @@ from functools import lru_cache
 
 from fastapi import APIRouter
 
+from solver.fit.problem import FitProblem
 from solver.scene.schema import Scene
 from solver.sweep.spec import SweepSpec
 
@@ -31,3 +33,13 @@ async def get_scene_schema() -> dict:
 @router.get("/schema/sweep", summary="JSON Schema of a sweep spec (docs/sweep.md)")
 async def get_sweep_schema() -> dict:
     return sweep_schema()
+
+
+@lru_cache(maxsize=1)
+def fit_schema() -> dict:
+    return FitProblem.model_json_schema()
+
+
+@router.get("/schema/fit", summary="JSON Schema of a fit problem (docs/fit.md)")
+async def get_fit_schema() -> dict:
+    return fit_schema()

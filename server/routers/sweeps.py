@@ -4,8 +4,7 @@
 from __future__ import annotations
 
 import asyncio
-import json
-from typing import Annotated, cast
+from typing import Annotated
 
 from fastapi import APIRouter, Depends, HTTPException, Request
 from fastapi.responses import FileResponse, JSONResponse
@@ -15,7 +14,7 @@ from solver.scene.limits import NO_LIMITS, SceneTooLarge, check_limits
 from solver.sweep import SweepSpec, load_spec
 
 from ..common import busy_error
-from ..scenes import _depth_ok, _too_many, read_body, too_large_scene
+from ..scenes import _too_many, json_object, moved_under, read_body, too_large_scene
 from ..service import ShuttingDown
 from ..sweeps import SweepBusy, SweepService
 from .openapi import ERRORS, JOB_EXAMPLE, SCENE_EXAMPLE
@@ -47,38 +46,13 @@ SPEC_BODY = {
 }
 
 
-def _detail(loc, msg, typ) -> list[dict]:
-    return [{"loc": ["body", *loc], "msg": msg, "type": typ}]
-
-
-def _in_scene(exc: HTTPException) -> HTTPException:
-    """A scene error's detail with its paths moved under ``scene``."""
-    items = cast(list[dict], exc.detail)  # the detail list of a scene error
-    detail = [{**d, "loc": ["body", "scene", *d["loc"][1:]]} for d in items]
-    return HTTPException(exc.status_code, detail)
-
-
 def _parse_spec(body: bytes, settings) -> SweepSpec:
-    if not body.strip():
-        raise HTTPException(400, "The request body is empty; send a sweep spec as JSON.")
-    try:
-        data = json.loads(body)
-    except RecursionError:
-        raise HTTPException(400, "The request body is nested too deeply.") from None
-    except ValueError as exc:
-        raise HTTPException(400, f"The request body is not valid JSON: {exc}.") from None
-    if not isinstance(data, dict):
-        raise HTTPException(422, _detail((), "The sweep spec must be a JSON object "
-                                             "({\"scene\": ..., \"vary\": [...]}).",
-                                         "model_type"))
-    if not _depth_ok(data):
-        raise HTTPException(422, _detail((), "The sweep spec is nested too deeply.",
-                                         "value_error.depth"))
+    data = json_object(body, "sweep spec", '{"scene": ..., "vary": [...]}')
     if isinstance(data.get("scene"), dict):  # the base scene: the service's size limits
         try:
             check_limits(data["scene"], settings.limits)
         except SceneTooLarge as exc:
-            raise _in_scene(too_large_scene(exc)) from None
+            raise moved_under(too_large_scene(exc), "scene") from None
     try:
         spec = load_spec(data)
     except solver.SceneError as exc:
@@ -86,7 +60,7 @@ def _parse_spec(body: bytes, settings) -> SweepSpec:
     scene = solver.parse_scene(spec.base_scene, limits=NO_LIMITS)
     est = solver.estimate_vertices(scene, limit=settings.max_vertices)
     if est > settings.max_vertices:
-        raise _in_scene(_too_many(scene, est, settings.max_vertices, False))
+        raise moved_under(_too_many(scene, est, settings.max_vertices, False), "scene")
     return spec
 
 

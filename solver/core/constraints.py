@@ -156,5 +156,5 @@ def constrain(system: System, H: sp.csr_matrix, held: np.ndarray) -> sp.csr_matr
     data[hit] = 0.0
     diag = H.diagonal()
     scale = float(np.mean(np.abs(diag[~mask]))) if np.any(~mask) else 1.0
-    data[system._diag_pos[held]] = scale if scale > 0 else 1.0
+    data[system.pattern["diag_pos"][held]] = scale if scale > 0 else 1.0
     return system.matrix(data)

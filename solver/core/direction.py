@@ -81,7 +81,7 @@ def shifted(system: System, H: sp.csr_matrix, mu: float) -> sp.csr_matrix:
     csr_matrix, shape (3n, 3n)
     """
     data = H.data.copy()
-    data[system._diag_pos] += mu
+    data[system.pattern["diag_pos"]] += mu
     return system.matrix(data)
 
 

@@ -460,7 +460,10 @@ def _correction(run: _Run, x: np.ndarray, p: np.ndarray, solve: Callable,
     ``x + a p + a^2 q``: for a thin shell the linearized step turns panels by straight
     lines and stretches them (by theta^2 / 2 for a turn theta); ``q`` takes most of that
     stretch back, so far fewer steps are cut short (Nocedal and Wright, *Numerical
-    Optimization*, 2nd ed., sec. 18.3, second-order correction).
+    Optimization*, 2nd ed., sec. 18.3, second-order correction). Every step is corrected,
+    even small ones: skipping steps that turn elements by less than 1e-2 rad saved 3 ms
+    per iteration at preview but left a thin ribbon (L/t ~ 4000) crawling, 1587
+    iterations against 30, since the membrane force of the remainder grows as (L/t)^2.
     """
     if not run.system.corrects_steps:
         return None

@@ -2,19 +2,30 @@
 
 DOF layout is vertex-major: DOF ``3*v + c`` is coordinate ``c`` (x, y, z) of vertex ``v``.
 The Hessian pattern is the union of every term's element blocks plus the diagonal (so a
-shift can always be added); it is computed on first use and cached. Each assembly then
-only scatters element values with one ``bincount`` through a precomputed index map.
+shift can always be added); it is computed on first use and cached, on the system and, by
+the terms' element arrays, across systems (a re-solve of the same mesh, e.g. a warm start,
+builds a new System with the same pattern: a small cache of recent patterns skips the
+sort that builds it, ~40 % of a preview solve's set-up). Each assembly then only scatters
+element values with one ``bincount`` through a precomputed index map.
 """
 
 from __future__ import annotations
 
+import hashlib
 import time
+from collections import OrderedDict
 from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.sparse as sp
 
 from ..terms.base import Evaluation, Term
+
+#: recent patterns by the systems' element arrays; only patterns of at most
+#: _PATTERN_CACHE_MAX_ENTRIES index-map entries are kept (~2k-vertex shells and smaller)
+_PATTERN_CACHE: OrderedDict = OrderedDict()
+_PATTERN_CACHE_SIZE = 4
+_PATTERN_CACHE_MAX_ENTRIES = 2_000_000
 
 
 @dataclass
@@ -70,7 +81,29 @@ class System:
         return self.invariance == "rigid"
 
     # -- pattern ----------------------------------------------------------------------
+    def _pattern_key(self) -> str:
+        h = hashlib.blake2b(str(self.n).encode(), digest_size=16)
+        for t in self.terms:
+            el = np.ascontiguousarray(t.elements, dtype=np.int64)
+            h.update(str(el.shape).encode())
+            h.update(el.tobytes())
+        return h.hexdigest()
+
     def _build_pattern(self):
+        size = sum(t.elements.size * 9 * t.elements.shape[1] for t in self.terms
+                   if t.elements.size)
+        key = self._pattern_key() if size <= _PATTERN_CACHE_MAX_ENTRIES else None
+        if key is not None and key in _PATTERN_CACHE:
+            _PATTERN_CACHE.move_to_end(key)
+            self._pattern = _PATTERN_CACHE[key]
+            return
+        self._compute_pattern()
+        if key is not None:
+            _PATTERN_CACHE[key] = self._pattern
+            while len(_PATTERN_CACHE) > _PATTERN_CACHE_SIZE:
+                _PATTERN_CACHE.popitem(last=False)
+
+    def _compute_pattern(self):
         N = 3 * self.n
         keys = [np.arange(N, dtype=np.int64) * (N + 1)]  # the diagonal
         for t in self.terms:
@@ -88,14 +121,14 @@ class System:
         indptr = np.cumsum(indptr)
         # Split the inverse map per block: first N entries are the diagonal.
         maps, start = [], N
-        self._diag_pos = inv[:N]
         for t in self.terms:
             cnt = t.elements.size * 9 * t.elements.shape[1] if t.elements.size else 0
             maps.append(inv[start : start + cnt])
             start += cnt
+        # a cached pattern is shared by every system of the same mesh: never written to
         self._pattern = dict(
             indptr=indptr, indices=cols.astype(np.int32 if N < 2**31 else np.int64),
-            rows=rows, nnz=len(uniq), maps=maps,
+            rows=rows, nnz=len(uniq), maps=maps, diag_pos=inv[:N],
         )
 
     @property
@@ -113,11 +146,15 @@ class System:
     def scatter(self, blocks: list) -> np.ndarray:
         """Sum element Hessian blocks (one (m, 3k, 3k) array per term) into CSR data."""
         p = self.pattern
-        data = np.zeros(p["nnz"])
+        data = None
         for mp, H in zip(p["maps"], blocks, strict=True):
             if H is not None and mp.size:
-                data += np.bincount(mp, weights=H.ravel(), minlength=p["nnz"])
-        return data
+                part = np.bincount(mp, weights=H.ravel(), minlength=p["nnz"])
+                if data is None:  # the first term's sums are the array (no zeros + add)
+                    data = part
+                else:
+                    data += part
+        return np.zeros(p["nnz"]) if data is None else data
 
     # -- evaluation -------------------------------------------------------------------
     def _check(self, X) -> np.ndarray:
@@ -147,9 +184,11 @@ class System:
             if order >= 2 and ev.hessian is not None and ev.hessian.size:
                 # Round-off in an element force is ~ eps * stiffness * size: the net
                 # force cannot be resolved below the sum of these.
-                xe = X[t.elements]
-                diam = np.max(np.ptp(xe, axis=1), axis=1) if t.elements.shape[1] > 1 else (
-                    np.max(np.abs(xe[:, 0]), axis=1))
+                # gathered slot-major (k, m, 3): reductions over the leading axis are
+                # contiguous, ~3x faster than over axis 1 of X[elements]
+                xe = X[t.elements.T]
+                diam = np.max(xe.max(axis=0) - xe.min(axis=0), axis=1) \
+                    if t.elements.shape[1] > 1 else np.max(np.abs(xe[0]), axis=1)
                 hn = np.sqrt(np.einsum("mij,mij->m", ev.hessian, ev.hessian))
                 floor2 += float(np.sum((hn * diam) ** 2))
             blocks.append(ev.hessian if order >= 2 else None)

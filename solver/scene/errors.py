@@ -23,7 +23,7 @@ from pydantic import BaseModel, Tag
 
 from ..laminate.materials import PRESETS
 
-__all__ = ["SceneError", "format_path", "validation_detail"]
+__all__ = ["SceneError", "format_path", "validate_as", "validation_detail"]
 
 PathItem = str | int
 
@@ -296,3 +296,20 @@ def validation_detail(exc, root) -> list[dict]:
         seen.add(key)
         out.append({"loc": ["body", *clean], "msg": msg, "type": err.get("type", "value_error")})
     return out
+
+
+def validate_as(model, data, what: str):
+    """``model.model_validate(data)`` for a document that holds scenes (a sweep spec, a
+    fit problem), its pydantic errors as one :class:`SceneError`: paths from the
+    document's top level, and the top-level sentence naming ``what`` ("The sweep spec")
+    instead of the scene."""
+    from pydantic import ValidationError
+
+    try:
+        return model.model_validate(data)
+    except ValidationError as exc:
+        detail = validation_detail(exc, model)
+        for d in detail:
+            if d["loc"] == ["body"] and d["msg"].startswith("The scene "):
+                d["msg"] = what + " " + d["msg"][len("The scene "):]
+        raise SceneError(detail[0]["loc"][1:], detail[0]["msg"], detail=detail) from None

@@ -22,13 +22,12 @@ from pydantic import (
     Field,
     PrivateAttr,
     Tag,
-    ValidationError,
     field_validator,
     model_validator,
 )
 
 from .. import pointer
-from ..scene.errors import SceneError, validation_detail
+from ..scene.errors import SceneError, validate_as
 from ..scene.schema import Scene
 
 __all__ = ["MAX_DESIGNS", "RandomMode", "SweepSpec", "Vary", "json_kind", "load_spec",
@@ -277,14 +276,7 @@ def load_spec(data: Any) -> SweepSpec:
     if isinstance(data, SweepSpec):
         spec = data
     else:
-        try:
-            spec = SweepSpec.model_validate(data)
-        except ValidationError as exc:
-            detail = validation_detail(exc, SweepSpec)
-            for d in detail:
-                if d["loc"] == ["body"] and d["msg"].startswith("The scene "):
-                    d["msg"] = "The sweep spec " + d["msg"][len("The scene "):]
-            raise SceneError(detail[0]["loc"][1:], detail[0]["msg"], detail=detail) from None
+        spec = validate_as(SweepSpec, data, "The sweep spec")
     detail = _check(spec)
     if detail:
         first = detail[0]

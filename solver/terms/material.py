@@ -80,6 +80,6 @@ class QuadraticLaminate(ShellMaterial):
         sl = slice(None) if rows is None else rows
         C = self.C[sl]
         d = s - self.s_star[sl]
-        S = np.einsum("mij,mj->mi", C, d)
+        S = np.matmul(C, d[:, :, None])[:, :, 0]
         psi = 0.5 * np.einsum("mi,mi->m", d, S) + self.frustration[sl]
         return psi, (S if order >= 1 else None), (C if order >= 2 else None)

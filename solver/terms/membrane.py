@@ -26,6 +26,15 @@ class CSTKinematics:
     ----------
     rest : ndarray, shape (m, 3, 2)
         Rest positions of each triangle's corners in its 2D reference frame.
+
+    Attributes
+    ----------
+    area : (m,) rest areas.
+    b : (m, 3, 2) shape-function gradients, b[:, a, alpha] = d(phi_a)/d(X_alpha).
+    P : (m, 3, 3, 3) d^2 E_v / dx_a dx_c = P[:, v, a, c] * I3 (constant).
+    P9 : (m, 3, 9) the same, (a, c) flattened: sum_v w_v P_v = w @ P9.
+    Bc : (m, 9, 2) dE_v/dx_a = sum_alpha Bc[:, 3 v + a, alpha] F_alpha (F_alpha the
+        columns of the deformation gradient).
     """
 
     def __init__(self, rest: np.ndarray):
@@ -49,6 +58,37 @@ class CSTKinematics:
         P[:, 1] = b[:, :, None, 1] * b[:, None, :, 1]
         P[:, 2] = b[:, :, None, 0] * b[:, None, :, 1] + b[:, :, None, 1] * b[:, None, :, 0]
         self.P = P
+        self.P9 = P.reshape(-1, 3, 9)
+        # dE_0 = b_a0 F_0 . dx_a, dE_1 = b_a1 F_1 . dx_a, dE_2 = (b_a1 F_0 + b_a0 F_1) . dx_a
+        Bc = np.zeros((rest.shape[0], 3, 3, 2))
+        Bc[:, 0, :, 0] = b[:, :, 0]
+        Bc[:, 1, :, 1] = b[:, :, 1]
+        Bc[:, 2, :, 0] = b[:, :, 1]
+        Bc[:, 2, :, 1] = b[:, :, 0]
+        self.Bc = Bc.reshape(-1, 9, 2)
+
+    def deformation_gradient(self, e: np.ndarray, rows=slice(None)) -> np.ndarray:
+        """F (k, 3, 2) of the triangles ``rows`` from their edges e (k, 2, 3),
+        e_j = x_{j+1} - x_0: F_alpha = sum_j e_j b_{j+1, alpha}."""
+        return np.matmul(e.transpose(0, 2, 1), self.b[rows, 1:])
+
+    @staticmethod
+    def green_strain(F: np.ndarray, out: np.ndarray | None = None,
+                     C: np.ndarray | None = None) -> np.ndarray:
+        """Engineering-Voigt Green strain (k, 3) of deformation gradients F (k, 3, 2);
+        ``C`` (k, 2, 2) an optional buffer for F^T F."""
+        C = np.matmul(F.transpose(0, 2, 1), F, out=C)  # (k, 2, 2) right Cauchy-Green
+        E = np.empty((F.shape[0], 3)) if out is None else out
+        np.subtract(C[:, 0, 0], 1.0, out=E[:, 0])
+        np.subtract(C[:, 1, 1], 1.0, out=E[:, 1])
+        E[:, :2] *= 0.5
+        E[:, 2] = C[:, 0, 1]
+        return E
+
+    def strain_jacobian(self, F: np.ndarray, rows=slice(None),
+                        out: np.ndarray | None = None) -> np.ndarray:
+        """dE/dx (k, 9 (v, corner), 3) of the triangles ``rows`` at F (k, 3, 2)."""
+        return np.matmul(self.Bc[rows], F.transpose(0, 2, 1), out=out)
 
     def strain(self, x: np.ndarray):
         """Green strain and its Jacobian at corner positions ``x`` (m, 3, 3).
@@ -57,27 +97,13 @@ class CSTKinematics:
         -------
         E : (m, 3) engineering-Voigt strain;  B : (m, 3, 9) dE/dx, local DOF order.
         """
-        F = np.einsum("mac,mad->mcd", x, self.b)  # (m, 3 coords, 2): columns F_alpha
-        F0, F1 = F[:, :, 0], F[:, :, 1]
-        E = np.stack(
-            [
-                0.5 * (np.einsum("mc,mc->m", F0, F0) - 1.0),
-                0.5 * (np.einsum("mc,mc->m", F1, F1) - 1.0),
-                np.einsum("mc,mc->m", F0, F1),
-            ],
-            axis=1,
-        )
-        b = self.b
-        B = np.empty((x.shape[0], 3, 3, 3))
-        B[:, 0] = b[:, :, 0, None] * F0[:, None, :]
-        B[:, 1] = b[:, :, 1, None] * F1[:, None, :]
-        B[:, 2] = b[:, :, 0, None] * F1[:, None, :] + b[:, :, 1, None] * F0[:, None, :]
-        return E, B.reshape(-1, 3, 9)
+        F = self.deformation_gradient(x[:, 1:] - x[:, :1])
+        return self.green_strain(F), self.strain_jacobian(F).reshape(-1, 3, 9)
 
     def strain_hessian_contract(self, w: np.ndarray) -> np.ndarray:
         """sum_v w_v d^2E_v/dx^2 as (m, 9, 9), for weights ``w`` (m, 3)."""
-        Pw = np.einsum("mv,mvac->mac", w, self.P)
-        return np.einsum("mac,ij->maicj", Pw, np.eye(3)).reshape(-1, 9, 9)
+        Pw = np.matmul(w[:, None], self.P9).reshape(-1, 3, 1, 3, 1)
+        return (Pw * np.eye(3)[:, None, :]).reshape(-1, 9, 9)
 
 
 class Membrane(Term):

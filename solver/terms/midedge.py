@@ -33,8 +33,35 @@ The measures are s = (eps, K), six per element, both engineering Voigt
   (the distance of the edge midpoints to the centre).
 
 Derivatives are exact: the Jacobian ds/dx (m, 6, 18) and the Hessian contracted with
-weights, sum_v w_v d^2 s_v / dx^2 (m, 18, 18). Second derivatives of the unit normals
-are only formed contracted with a vector, never as 3 x 18 x 18 tensors.
+weights, sum_v w_v d^2 s_v / dx^2 (m, 18, 18).
+
+How they are computed (all three directors at once, every step one batched numpy call;
+no 3 x 18 x 18 tensor is ever formed). Director i's triangle has vertices (a, b, g) =
+(v_{i+1}, v_{i+2}, g_i) and edge vectors v_rho opposite each vertex rho
+(v_a = g - b, v_b = a - g, v_g = b - a). Its area normal u_i = (b - a) x (g - a) is
+bilinear in the positions with du_i/dx_rho = [v_rho]_x, so the Jacobian ``Ju`` (9, 18)
+of the three u_i is a constant-pattern matrix of skew blocks. With n = u / r, r = |u|,
+Q_i = sigma_i (I - n n^T) / r_i and weights c_ij = sum_v w_v W_vij, q_i = sum_j c_ij e_j:
+
+- dm_i = Q_i Ju_i, so ds/dx = (CST rows; sum_ij W_vij (e_j^T Q_i Ju_i + m_i^T de_j)).
+- q_i . d^2 m_i = p_i . d^2 u_i + Ju_i^T N_i Ju_i with p_i = Q_i q_i and
+  N_i = -[(p_i n_i^T + n_i p_i^T) + (q_i . n_i) Q_i] / r_i (the second derivative of
+  the normalization); p . d^2 u has +-[p]_x blocks on the vertex pairs of the triangle.
+- The membrane/bending cross terms 2 c_ij dm_i . de_j and the CST term
+  sum_v w_v d^2 eps_v only touch the triangle's rows and columns.
+
+So the material term J^T D J plus the contracted Hessian is one batched product
+Z^T R with Z = [J; Ju; X] and R = [D J; N Ju; E] (24 x 18 each), where X (9, 18) holds
+the triangle's rows of p . d^2 u, of the cross terms and of the CST term (with the
+triangle-triangle blocks of the symmetric ones at half weight), D J and N Ju are the
+partners of J and Ju, and E selects the triangle's nine DOFs (so X^T E puts X^T on the
+triangle's columns); then E^T X, X on the triangle's rows, is added
+(:meth:`MidedgeKinematics.hessian`).
+
+Speed (issue 13): a few dozen batched numpy calls per block of elements, each on
+stacked small matrices (``np.matmul``; einsum is 5x slower on them) or whole arrays.
+The buffers of a block are kept across calls (:class:`MidedgeState`): allocating them
+afresh page-faults on every call, about as costly as the arithmetic at 400 elements.
 """
 
 from __future__ import annotations
@@ -44,117 +71,73 @@ import numpy as np
 from .membrane import CSTKinematics
 
 NDOF = 18
-_I3 = np.eye(3)
+
+# -- local layout constants ------------------------------------------------------------
+
+#: _ROLE_SLOT[i, rho]: local slot of vertex rho in (a, b, g) of director i's triangle
+_ROLE_SLOT = np.array([[1, 2, 3], [2, 0, 4], [0, 1, 5]])
+#: the nine (director i, slot) pairs of the skew blocks of Ju, in (i, rho) order
+_JU_BLOCKS = [(i, int(_ROLE_SLOT[i, rho])) for i in range(3) for rho in range(3)]
 
 
-def _skew(v):
-    """[v]_x such that [v]_x w = v x w; v (m, 3) -> (m, 3, 3)."""
-    S = np.zeros(v.shape[:-1] + (3, 3))
-    S[..., 0, 1], S[..., 0, 2] = -v[..., 2], v[..., 1]
-    S[..., 1, 0], S[..., 1, 2] = v[..., 2], -v[..., 0]
-    S[..., 2, 0], S[..., 2, 1] = -v[..., 1], v[..., 0]
-    return S
+def _difference_matrix() -> np.ndarray:
+    """(11, 6) map from the slot positions to the element's difference vectors.
+
+    ``y = _DIFF @ x`` (x (k, 6, 3)) gives y[:, 0:2] = (e1, e2) = (v1 - v0, v2 - v0) and
+    y[:, 2 + 3 i + rho] = v_{i, rho}, the edge of director i's triangle opposite its
+    vertex rho: v_a = g - b, v_b = a - g, v_g = b - a.
+    """
+    D = np.zeros((11, 6))
+    D[0, 0], D[0, 1] = -1.0, 1.0
+    D[1, 0], D[1, 2] = -1.0, 1.0
+    for i in range(3):
+        a, b, g = _ROLE_SLOT[i]
+        for rho, (plus, minus) in enumerate(((g, b), (a, g), (b, a))):
+            D[2 + 3 * i + rho, plus] += 1.0
+            D[2 + 3 * i + rho, minus] -= 1.0
+    return D
 
 
-def _dofs(slots):
-    return np.concatenate([np.arange(3 * s, 3 * s + 3) for s in slots])
+_DIFF = _difference_matrix()
 
+#: [v]_x = (v @ _EPS9).reshape(3, 3): _EPS9[l, 3 c + c'] = epsilon_{c l c'}
+_EPS9 = np.zeros((3, 9))
+for _c, _l, _d in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
+    _EPS9[_l, 3 * _c + _d], _EPS9[_l, 3 * _d + _c] = 1.0, -1.0
 
-# Sign of the (a, b) vertex block of d^2 (p . (xb - xa) x (xc - xa)), in units of [p]_x.
+#: (3 t, 2 j): de_j/dx on triangle slot t in units of I (e_j = v_{j+1} - v0)
+_JE_T = np.array([[-1.0, -1.0], [1.0, 0.0], [0.0, 1.0]])
+
+# Sign of the (rho, rho') vertex block of d^2 (p . (x_b - x_a) x (x_g - x_a)) in units of
+# [p]_x, vertices rho in (a, b, g) = (0, 1, 2).
 _CROSS_HESS_SIGN = {(0, 1): -1.0, (0, 2): 1.0, (1, 0): 1.0, (1, 2): -1.0, (2, 0): -1.0,
                     (2, 1): 1.0}
 
 
-class _TriNormal:
-    """Unit normal n = c / |c|, c = (xb - xa) x (xc - xa), of local slots (a, b, c).
+def _linear_block_map() -> np.ndarray:
+    """(18, 162) map from (p (3 directors x 3), Pw (3 x 3)) to their part of X (9, 18).
 
-    Attributes: ``n`` (m, 3), ``r`` = |c| (m,), and with ``derivatives``
-    ``J9`` = dn/d(xa, xb, xc) (m, 3, 9).
+    The Hessian terms p_i . d^2 u_i (skew blocks +-[p_i]_x on director i's vertex pairs)
+    and sum_v w_v d^2 eps_v = Pw (x) I_3 (on the triangle's slot pairs, Pw = sum_v w_v P_v
+    of :class:`~solver.terms.membrane.CSTKinematics`) are linear in these 18 numbers with
+    a fixed pattern. Both are symmetric, vanish between director slots, and are added as
+    X on rows 0-8 plus X^T on columns 0-8: blocks between two triangle slots enter X at
+    half weight, blocks (triangle slot, director slot) at full weight.
     """
-
-    def __init__(self, x, slots, derivatives=True):
-        self.slots = slots
-        self.idx = _dofs(slots)
-        xa, xb, xc = (x[:, s] for s in slots)
-        e1, e2 = xb - xa, xc - xa
-        c = np.cross(e1, e2)
-        r = np.linalg.norm(c, axis=1)
-        self.r = np.where(r > 1e-300, r, 1e-300)
-        self.n = c / self.r[:, None]
-        if not derivatives:
-            return
-        # dc/d(xa, xb, xc) = ([e2]x - [e1]x, -[e2]x, [e1]x)
-        S1, S2 = _skew(e1), _skew(e2)
-        self.Jc = np.concatenate([S2 - S1, -S2, S1], axis=2)  # (m, 3, 9)
-        self.P = _I3 - self.n[:, :, None] * self.n[:, None, :]
-        self.J9 = np.matmul(self.P, self.Jc) / self.r[:, None, None]
-
-    def jac(self):
-        """dn/dx on all 18 local DOFs, (m, 3, 18)."""
-        J = np.zeros((self.n.shape[0], 3, NDOF))
-        J[:, :, self.idx] = self.J9
-        return J
-
-    def hess_into(self, H, q):
-        """H += sum_k q_k d^2 n_k / dx^2 on the 3 x 3 vertex blocks of the three slots.
-
-        ``H`` (m, 18, 18), ``q`` (m, 3).
-        """
-        H9 = self._hess9(q).reshape(-1, 3, 3, 3, 3)
-        Hv = H.reshape(-1, 6, 3, 6, 3)
-        for a, sa in enumerate(self.slots):
-            for b, sb in enumerate(self.slots):
-                Hv[:, sa, :, sb, :] += H9[:, a, :, b, :]
-
-    def _hess9(self, q):
-        """sum_k q_k d^2 n_k / d(xa, xb, xc)^2, (m, 9, 9)."""
-        m = q.shape[0]
-        # (P q / r) . d^2 c: c is bilinear in (e1, e2), so only off-diagonal vertex blocks
-        p = np.einsum("mij,mj->mi", self.P, q) / self.r[:, None]
-        S = _skew(p)
-        Hc = np.zeros((m, 9, 9))
-        for (a, b), sgn in _CROSS_HESS_SIGN.items():
-            Hc[:, 3 * a : 3 * a + 3, 3 * b : 3 * b + 3] = sgn * S
-        return Hc + _normalize_correction(self.Jc, self.n, q, self.r)
+    L = np.zeros((18, 3, 3, 6, 3))  # [input, row slot t < 3, c, column slot, c']
+    for i in range(3):
+        for comp in range(3):
+            skew = _EPS9[comp].reshape(3, 3)  # [e_comp]_x
+            for (ra, rb), sign in _CROSS_HESS_SIGN.items():
+                sa, sb = _ROLE_SLOT[i, ra], _ROLE_SLOT[i, rb]
+                if sa < 3:  # rows of X; (director slot, triangle slot) comes from X^T
+                    L[3 * i + comp, sa, :, sb, :] += sign * (0.5 if sb < 3 else 1.0) * skew
+    for st in range(9):
+        L[9 + st, st // 3, :, st % 3, :] += 0.5 * np.eye(3)
+    return L.reshape(18, 9 * NDOF)
 
 
-def _normalize_correction(Ju, n, q, r):
-    """Second-order terms of q . d^2(u/|u|) beyond (P q / r) . d^2 u.
-
-    With alpha = Ju^T q, beta = Ju^T n, G = Ju^T Ju and n = u / r:
-    (1/r^2) [ -alpha beta^T - beta alpha^T - (q.n) G + 3 (q.n) beta beta^T ],
-    formed as one congruence V M V^T with V = [alpha, beta, Ju^T] (m, 9, 5) and
-    M = [[0, -1], [-1, 3 q.n]] (+) (-q.n) I_3.
-    """
-    alpha = np.einsum("mik,mi->mk", Ju, q)
-    beta = np.einsum("mik,mi->mk", Ju, n)
-    qn = np.einsum("mi,mi->m", q, n)
-    V = np.concatenate([alpha[:, :, None], beta[:, :, None], Ju.transpose(0, 2, 1)], axis=2)
-    M = np.zeros((Ju.shape[0], 5, 5))
-    M[:, 0, 1] = M[:, 1, 0] = -1.0
-    M[:, 1, 1] = 3.0 * qn
-    M[:, 2, 2] = M[:, 3, 3] = M[:, 4, 4] = -qn
-    M /= (r * r)[:, None, None]
-    return np.matmul(np.matmul(V, M), V.transpose(0, 2, 1))
-
-
-class _EdgeDirector:
-    """Mid-edge normal m_i = sigma_i normal(v_{i+1}, v_{i+2}, g_i) of edge i.
-
-    Attributes: ``m`` (m, 3) and, with ``derivatives``, its Jacobian ``J`` (m, 3, 18).
-    """
-
-    def __init__(self, x, i, sign, derivatives=True):
-        self.tri = _TriNormal(x, ((i + 1) % 3, (i + 2) % 3, 3 + i), derivatives)
-        self.sign = sign[:, None]
-        self.m = self.sign * self.tri.n
-        if derivatives:
-            self.J = self.sign[:, :, None] * self.tri.jac()
-
-    def hess_into(self, H, q):
-        """H += sum_k q_k d^2 (m_i)_k / dx^2."""
-        self.tri.hess_into(H, self.sign * q)
-
+_LX = _linear_block_map()
 
 # Z[ab, i, j]: II_ab = sum_ij Z (m_i . e_j); ab in (ss, tt, st), i the edge, j in (e1, e2).
 _Z = np.zeros((3, 3, 2))
@@ -163,22 +146,102 @@ _Z[1, 2, 1], _Z[1, 0, 1] = 2.0, -2.0
 _Z[2, 1, 1], _Z[2, 0, 1], _Z[2, 2, 0], _Z[2, 0, 0] = 1.0, -1.0, 1.0, -1.0
 
 
-class MidedgeState:
-    """Intermediate results of :meth:`MidedgeKinematics.measures` for the Hessian.
+def _cross(a, b, out):
+    """a x b over the last axis (length 3) into ``out``, as whole-array products.
 
-    Attributes
+    For many short vectors this is several times faster than a stacked matmul with
+    [a]_x, which calls BLAS once per 3 x 3 product."""
+    np.multiply(a[..., 1], b[..., 2], out=out[..., 0])
+    out[..., 0] -= a[..., 2] * b[..., 1]
+    np.multiply(a[..., 2], b[..., 0], out=out[..., 1])
+    out[..., 1] -= a[..., 0] * b[..., 2]
+    np.multiply(a[..., 0], b[..., 1], out=out[..., 2])
+    out[..., 2] -= a[..., 1] * b[..., 0]
+    return out
+
+
+class MidedgeState:
+    """Buffers and intermediate results of :meth:`MidedgeKinematics.measures` for a block
+    of k elements, reused by :meth:`MidedgeKinematics.hessian`.
+
+    The buffers can be reused for the next block of the same length (pass the state back
+    to :meth:`MidedgeKinematics.measures`): fresh large temporaries on every call cost
+    page faults (glibc returns freed memory to the system), and the fixed zero pattern of
+    ``Z`` and the constant rows of ``R`` are then written once.
+
+    Attributes (i the director, rho its vertex, c a coordinate)
     ----------
-    cst : CSTKinematics of the evaluated rows.
-    W : (k, 3, 3, 2) map (m_i . e_j) -> K of the evaluated rows.
-    directors : the three ``_EdgeDirector`` of edges 0, 1, 2.
-    edges : (k, 2, 3) e1 = v1 - v0, e2 = v2 - v0.
-    Jm : (k, 3, 3, 18) dm_i/dx, indexed [element, edge i, component, DOF].
+    rows : slice of the elements.
+    s : (k, 6) measures.
+    e : (k, 2, 3) e1 = v1 - v0, e2 = v2 - v0 (a view of ``y``).
+    n, m : (k, 3 i, 3) unit normals of the director triangles and directors sigma n.
+    r : (k, 3 i) |u_i|.
+    F : (k, 3, 2) deformation gradient of the triangle.
+    Z : (k, 24, 18) rows 0-5 ds/dx (``J``), rows 6-14 du_i/dx (``Ju``, row 6 + 3 i + c),
+        rows 15-23 the Hessian's block X (``X``; see :meth:`MidedgeKinematics.hessian`).
+    R : (k, 24, 18) rows 0-14 the partners of Z's rows in the Hessian product, rows
+        15-23 the constant selector of the triangle's nine DOFs.
+    Q : (k, 3 i, 3, 3) dm_i/du_i = sigma_i (I - n n^T) / r_i.
+    Jm : (k, 3 i, 3, 18) dm_i/dx = Q_i Ju_i.
     """
 
-    __slots__ = ("cst", "W", "directors", "edges", "Jm")
+    # the derivatives' buffers, made on first use (an order-0 state does without them)
+    Z: np.ndarray
+    R: np.ndarray
+    Q: np.ndarray
+    Jm: np.ndarray
 
-    def __init__(self, cst, W, directors, edges, Jm):
-        self.cst, self.W, self.directors, self.edges, self.Jm = cst, W, directors, edges, Jm
+    def __init__(self, k: int):
+        self.k = k
+        self.rows = slice(None)
+        self.y = np.empty((k, 11, 3))  # e1, e2, then v_{i, rho} (see _DIFF)
+        self.e = self.y[:, :2]
+        self.skew = np.empty((k, 9, 9))  # [v_{i, rho}]_x, row 3 i + rho, (c, c') flattened
+        self.u = np.empty((k, 3, 3))
+        self.r = np.empty((k, 3))
+        self.n = np.empty((k, 3, 3))
+        self.m = np.empty((k, 3, 3))
+        self.dots = np.empty((k, 3, 2))
+        self.s = np.empty((k, 6))
+        self.F = np.empty((k, 3, 2))
+        self.C = np.empty((k, 2, 2))
+
+    def _derivative_buffers(self) -> None:
+        if hasattr(self, "Z"):
+            return
+        k = self.k
+        self.Z = np.zeros((k, 24, NDOF))
+        self.R = np.zeros((k, 24, NDOF))
+        self.R[:, 15:, :9] = np.eye(9)
+        self.Q = np.empty((k, 3, 3, 3))
+        self.Jm = np.empty((k, 3, 3, NDOF))
+        self.B = np.empty((k, 9, 3))
+        self.t = np.empty((k, 9, 3))
+        self.hs = np.empty((k, 3, 3, 3))
+        self.c = np.empty((k, 1, 6))
+        self.q = np.empty((k, 3, 3))
+        self.p = np.empty((k, 3, 3))
+        self.sr = np.empty((k, 3))
+        self.N = np.empty((k, 3, 3, 3))
+        self.gamma = np.empty((k, 3, 3))
+        self.lin = np.empty((k, 18))
+        self.xlin = np.empty((k, 9 * NDOF))
+
+    @property
+    def J(self) -> np.ndarray:
+        """ds/dx (k, 6, 18)."""
+        return self.Z[:, :6]
+
+    @property
+    def Ju(self) -> np.ndarray:
+        """du/dx (k, 9, 18), row 3 i + c: component c of director i's u."""
+        return self.Z[:, 6:15]
+
+
+#: rows per product with the constant (18, 162) map: small enough that OpenBLAS keeps
+#: them on one thread (M N K below its threshold of 2^18); a multithreaded gemm of a few
+#: thousand rows costs 5x more on a busy 2-core machine
+_LIN_ROWS = 64
 
 
 class MidedgeKinematics:
@@ -215,7 +278,11 @@ class MidedgeKinematics:
             L[:, v, 1] = f * Gt[:, al] * Gt[:, be]
             L[:, v, 2] = f * (Gs[:, al] * Gt[:, be] + Gt[:, al] * Gs[:, be])
         self.W = np.einsum("mva,aij->mvij", L, _Z)
-        self._cst_rows = {}
+        # the layouts of W the batched products below need, made once
+        self._W6 = self.W.reshape(m, 3, 6)  # K = W6 (m . e), (v, (i, j))
+        self._W9 = self.W.reshape(m, 9, 2)  # t_vi = sum_j W_vij e_j, ((v, i), j)
+        # (v, slot t, i): the de_j part of dK_v on triangle slot t, sum_i _WJ[v, t, i] m_i
+        self._WJ = np.matmul(_JE_T, self.W.transpose(0, 1, 3, 2))
 
     @property
     def area(self) -> np.ndarray:
@@ -226,17 +293,8 @@ class MidedgeKinematics:
     def n_elements(self) -> int:
         return int(self.W.shape[0])
 
-    def _rows(self, rows):
-        """(CSTKinematics, W, edge_sign) of the element rows ``rows`` (a slice or None)."""
-        if rows is None or rows == slice(None):
-            return self.cst, self.W, self.edge_sign
-        key = rows.indices(self.n_elements)
-        cst = self._cst_rows.get(key)
-        if cst is None:
-            cst = self._cst_rows[key] = CSTKinematics(self.rest[rows])
-        return cst, self.W[rows], self.edge_sign[rows]
-
-    def measures(self, x, order=1, rows=None):
+    # -- measures and Jacobian ------------------------------------------------------------
+    def measures(self, x, order=1, rows=None, state: MidedgeState | None = None):
         """Measures and their Jacobian at element coordinates ``x``.
 
         Parameters
@@ -247,34 +305,132 @@ class MidedgeKinematics:
             0: s only; 1 or more: also J and the state for :meth:`hessian_contract`.
         rows : slice, optional
             The elements ``x`` belongs to; all of them by default.
+        state : MidedgeState, optional
+            Buffers of k elements to reuse (their previous contents are overwritten);
+            new ones by default.
 
         Returns
         -------
-        s : (k, 6) measures (eps, K).
+        s : (k, 6) measures (eps, K); a view of the state's buffer.
         J : (k, 6, 18) ds/dx, or None at order 0.
         state : MidedgeState, or None at order 0.
         """
-        cst, W, sign = self._rows(rows)
-        k = x.shape[0]
-        eps, Beps = cst.strain(x[:, :3])
-        mids = [_EdgeDirector(x, i, sign[:, i], order >= 1) for i in range(3)]
-        mm = np.stack([md.m for md in mids], axis=1)  # (k, 3 edges, 3)
-        ee = np.stack([x[:, 1] - x[:, 0], x[:, 2] - x[:, 0]], axis=1)  # (k, 2, 3)
-        dots = np.einsum("mic,mjc->mij", mm, ee)  # m_i . e_j
-        K = np.einsum("mvij,mij->mv", W, dots)
-        s = np.concatenate([eps, K], axis=1)
+        x = np.asarray(x, dtype=float)
+        st = MidedgeState(x.shape[0]) if state is None else state
+        if st.k != x.shape[0]:
+            raise ValueError(f"state holds {st.k} elements, x {x.shape[0]}")
+        st.rows = slice(None) if rows is None else rows
+        self._geometry(x, st)
         if order == 0:
-            return s, None, None
-        # d(m_i . e_j) = e_j^T Jm_i + m_i^T Je_j, Je_j = -I on v0's DOFs, +I on v_{j+1}'s
-        Jm = np.stack([md.J for md in mids], axis=1)  # (k, 3, 3, 18)
-        Jdots = np.matmul(ee[:, None], Jm)  # (k, 3, 2, 18)
-        Jdots[..., 0:3] -= mm[:, :, None, :]
-        Jdots[:, :, 0, 3:6] += mm
-        Jdots[:, :, 1, 6:9] += mm
-        J = np.zeros((k, 6, NDOF))
-        J[:, :3, :9] = Beps
-        J[:, 3:] = np.matmul(W.reshape(k, 3, 6), Jdots.reshape(k, 6, NDOF))
-        return s, J, MidedgeState(cst, W, mids, ee, Jm)
+            return st.s, None, None
+        self._jacobian(st)
+        return st.s, st.J, st
+
+    def _geometry(self, x, st: MidedgeState) -> None:
+        """Measures st.s and the order-0 state (no derivatives)."""
+        k, rows = st.k, st.rows
+        y = np.matmul(_DIFF, x, out=st.y)  # (k, 11, 3): e1, e2, then v_{i, rho}
+        v = y[:, 2:].reshape(k, 3, 3, 3)  # [elem, i, rho, c]
+        u = _cross(v[:, :, 1], v[:, :, 2], st.u)  # u_i = (b - a) x (g - a) = v_b x v_g
+        r = np.sqrt(np.einsum("kic,kic->ki", u, u), out=st.r)
+        np.maximum(r, 1e-300, out=r)
+        n = np.divide(u, r[:, :, None], out=st.n)
+        m = np.multiply(self.edge_sign[rows, :, None], n, out=st.m)
+        np.matmul(m, st.e.transpose(0, 2, 1), out=st.dots)  # (k, 3 i, 2 j): m_i . e_j
+        np.matmul(self._W6[rows], st.dots.reshape(k, 6, 1), out=st.s[:, 3:, None])
+        F = np.matmul(st.e.transpose(0, 2, 1), self.cst.b[rows, 1:], out=st.F)
+        self.cst.green_strain(F, out=st.s[:, :3], C=st.C)
+
+    def _jacobian(self, st: MidedgeState) -> None:
+        """Fill J and Ju (st.Z), st.Q and st.Jm; Z's other entries keep their zeros."""
+        k, rows = st.k, st.rows
+        st._derivative_buffers()
+        Z5 = st.Z.reshape(k, 8, 3, 6, 3)  # [elem, row group, row in group, slot, c]
+        # skew block [v_{i, rho}]_x of director i on slot(i, rho): Z5[elem, 2 + i, c, slot, c']
+        # (nine slice copies: 20 % faster than one fancy-indexed assignment)
+        skew = np.matmul(st.y[:, 2:], _EPS9, out=st.skew).reshape(k, 9, 3, 3)
+        for j, (i, slot) in enumerate(_JU_BLOCKS):
+            Z5[:, 2 + i, :, slot, :] = skew[:, j]
+        n, Q = st.n, st.Q
+        np.multiply(n[:, :, :, None], n[:, :, None, :], out=Q)
+        np.subtract(np.eye(3), Q, out=Q)
+        np.divide(self.edge_sign[rows], st.r, out=st.sr)
+        Q *= st.sr[:, :, None, None]  # sigma_i (I - n n^T) / r_i
+        Jm = np.matmul(Q, st.Ju.reshape(k, 3, 3, NDOF), out=st.Jm)  # (k, 3 i, 3, 18)
+        # CST rows: dE_v/dx_a = sum_alpha Bc[v, a, alpha] F_alpha, on slots 0-2
+        B = self.cst.strain_jacobian(st.F, rows, out=st.B)  # (k, 9 (v, a), 3)
+        Z5[:, 0, :, :3] = B.reshape(k, 3, 3, 3)
+        # dK_v = sum_i t_vi^T dm_i + sum_j h_vj^T de_j with t_vi = sum_j W_vij e_j and
+        # h_vj = sum_i W_vij m_i; de_j is -I on v0 and +I on v_{j+1} (_JE_T)
+        t = np.matmul(self._W9[rows], st.e, out=st.t)  # (k, 9 (v, i), 3)
+        J = st.J
+        np.matmul(t.reshape(k, 3, 9), Jm.reshape(k, 9, NDOF), out=J[:, 3:])
+        # sum_j h_vj^T de_j on triangle slot t = sum_i (sum_j JE[t, j] W_vij) m_i
+        Z5[:, 1, :, :3] += np.matmul(self._WJ[rows], st.m[:, None], out=st.hs)
+
+    # -- Hessian ----------------------------------------------------------------------------
+    def hessian(self, state: MidedgeState, w, D=None, out=None) -> np.ndarray:
+        """``J^T D J + sum_v w_v d^2 s_v / dx^2`` (k, 18, 18), written into ``out``.
+
+        Parameters
+        ----------
+        state : MidedgeState
+            From :meth:`measures` (order >= 1) at the same configuration and rows.
+        w : ndarray, shape (k, 6)
+            Weights of (eps, K).
+        D : ndarray, shape (k, 6, 6), optional
+            Symmetric; without it only the contracted second derivatives.
+        out : ndarray, shape (k, 18, 18), optional
+            Overwritten; a new array by default.
+
+        The result is one product Z^T R over the row pairs (J, D J), (Ju, N Ju) and
+        (X, E), plus X added to the triangle's rows (E^T X): N_i is the normalization's
+        second derivative, X (9, 18) the triangle rows of the cross terms, of p . d^2 u
+        and of the CST term, E (9, 18) the selector of the triangle's DOFs. Folding X^T E
+        into the product costs less than adding a transposed view.
+        """
+        st, k = state, state.k
+        H = np.empty((k, NDOF, NDOF)) if out is None else out
+        n, Q, Ju = st.n, st.Q, st.Ju
+        # K = sum_ij W_vij (m_i . e_j): c_ij = sum_v w_v W_vij, q_i = sum_j c_ij e_j
+        c = np.matmul(w[:, None, 3:], self._W6[st.rows], out=st.c).reshape(k, 3, 2)
+        q = np.matmul(c, st.e, out=st.q)  # (k, 3 i, 3)
+        qn = np.einsum("kic,kic->ki", q, n)
+        # p_i = Q_i q_i = sigma_i (q_i - (q_i . n_i) n_i) / r_i
+        p = np.multiply(qn[:, :, None], n, out=st.p)
+        np.subtract(q, p, out=p)
+        p *= st.sr[:, :, None]
+        # N_i = -[(p n^T + n p^T) + (q . n) Q] / r: the normalization's second derivative
+        N = np.multiply(p[..., :, None], n[..., None, :], out=st.N)
+        N += N.transpose(0, 1, 3, 2)
+        N += qn[:, :, None, None] * Q
+        N *= (-1.0 / st.r)[:, :, None, None]
+        R5 = st.R.reshape(k, 8, 3, NDOF)
+        if D is not None:
+            np.matmul(D, st.J, out=st.R[:, :6])
+        np.matmul(N, Ju.reshape(k, 3, 3, NDOF), out=R5[:, 2:5])
+        # X (9, 18): the rows of triangle slot t of the cross terms
+        # sum_ij c_ij (dm_i^T de_j + de_j^T dm_i), X_t = sum_i gamma_it dm_i with
+        # gamma_i = (-(c_i0 + c_i1), c_i0, c_i1), of p . d^2 u and of the CST term; the
+        # latter two are linear in (p, Pw) with a fixed pattern (_LX, at half weight
+        # where X and X^T overlap)
+        gamma = st.gamma  # (k, 3 t, 3 i)
+        np.add(c[:, :, 0], c[:, :, 1], out=gamma[:, 0])
+        np.negative(gamma[:, 0], out=gamma[:, 0])
+        gamma[:, 1:] = c.transpose(0, 2, 1)
+        X = st.Z[:, 15:]
+        np.matmul(gamma, st.Jm.reshape(k, 3, 3 * NDOF), out=st.Z.reshape(k, 8, 3 * NDOF)[:, 5:])
+        lin = st.lin
+        lin[:, :9] = p.reshape(k, 9)
+        np.matmul(w[:, None, :3], self.cst.P9[st.rows], out=lin[:, None, 9:])
+        for a in range(0, k, _LIN_ROWS):
+            np.matmul(lin[a:a + _LIN_ROWS], _LX, out=st.xlin[a:a + _LIN_ROWS])
+        X += st.xlin.reshape(k, 9, NDOF)
+        # H = sum over row pairs of Z^T R: J^T D J + Ju^T N Ju + X^T E, then + E^T X
+        first = 0 if D is not None else 6
+        np.matmul(st.Z[:, first:].transpose(0, 2, 1), st.R[:, first:], out=H)
+        H[:, :9] += X
+        return H
 
     def hessian_contract(self, state, w, out=None):
         """sum_v w_v d^2 s_v / dx^2 for weights ``w`` (k, 6).
@@ -286,23 +442,10 @@ class MidedgeKinematics:
         w : ndarray, shape (k, 6)
             Weights of (eps, K).
         out : ndarray, shape (k, 18, 18), optional
-            Added to in place and returned; a new zero array by default.
+            Added to in place and returned; a new array by default.
         """
-        k = w.shape[0]
-        H = np.zeros((k, NDOF, NDOF)) if out is None else out
-        H[:, :9, :9] += state.cst.strain_hessian_contract(w[:, :3])
-        # K = sum_ij W_vij (m_i . e_j): with c_ij = sum_v w_v W_vij,
-        # d^2 = sum_ij c_ij [e_j . d^2 m_i + Jm_i^T Je_j + Je_j^T Jm_i]
-        c = np.einsum("mv,mvij->mij", w[:, 3:], state.W)  # (k, 3, 2)
-        q = np.matmul(c, state.edges)  # q_i = sum_j c_ij e_j, (k, 3, 3)
-        for i in range(3):
-            state.directors[i].hess_into(H, q[:, i])
-        # P_j = sum_i c_ij Jm_i (k, 2, 3, 18); Jm_i^T Je_j puts -Jm_i^T on v0's columns
-        # and +Jm_i^T on v_{j+1}'s
-        P = np.matmul(c.transpose(0, 2, 1), state.Jm.reshape(k, 3, 3 * NDOF))
-        P = P.reshape(k, 2, 3, NDOF)
-        P0, P1 = P[:, 0], P[:, 1]
-        for cols, B in ((slice(0, 3), -(P0 + P1)), (slice(3, 6), P0), (slice(6, 9), P1)):
-            H[:, cols, :] += B
-            H[:, :, cols] += B.transpose(0, 2, 1)
-        return H
+        H = self.hessian(state, w)
+        if out is None:
+            return H
+        out += H
+        return out

@@ -14,11 +14,13 @@ A (J^T psi'' J + sum_v psi'_v d^2 s_v) with J = ds/dx.
 
 from __future__ import annotations
 
+import threading
+
 import numpy as np
 
 from .base import Evaluation, Term, as_index
 from .material import QuadraticLaminate, ShellMaterial
-from .midedge import NDOF, MidedgeKinematics
+from .midedge import NDOF, MidedgeKinematics, MidedgeState
 
 #: elements evaluated together in one vectorized block
 _CHUNK = 512
@@ -65,6 +67,8 @@ class Shell(Term):
             material = QuadraticLaminate(C, s_star, frustration, n_elements=m)
         self.material = material
         self.load = 1.0
+        self._states: dict[int, MidedgeState] = {}  # reused chunk buffers, by chunk length
+        self._lock = threading.Lock()
         if name:
             self.name = name
 
@@ -120,6 +124,16 @@ class Shell(Term):
         return self.kinematics.measures(x, order)
 
     def evaluate(self, X, order=2):
+        # Buffers of the chunks are kept across calls (MidedgeState); a concurrent call
+        # on the same term from another thread gets buffers of its own.
+        if self._lock.acquire(blocking=False):
+            try:
+                return self._evaluate(X, order, self._states)
+            finally:
+                self._lock.release()
+        return self._evaluate(X, order, {})
+
+    def _evaluate(self, X, order, states):
         m = self.elements.shape[0]
         A = self.kinematics.area
         e = np.empty(m)
@@ -127,19 +141,24 @@ class Shell(Term):
         H = np.empty((m, NDOF, NDOF)) if order >= 2 else np.empty((0, NDOF, NDOF))
         for start in range(0, m, _CHUNK):
             sl = slice(start, min(start + _CHUNK, m))
-            s, J, state = self.kinematics.measures(X[self.elements[sl]], order, rows=sl)
+            k = sl.stop - sl.start
+            state = states.get(k)
+            if state is None:
+                state = states[k] = MidedgeState(k)
+            s, J, state = self.kinematics.measures(X[self.elements[sl]], order, rows=sl,
+                                                   state=state)
             psi, S, D = self.material.evaluate(s, order, rows=sl)
             a = A[sl]
-            e[sl] = a * psi
+            np.multiply(a, psi, out=e[sl])
             if order == 0:
                 continue
-            g[sl] = np.einsum("mvd,mv->md", J, a[:, None] * S)
+            # the area enters the weights: gradient J^T (a S), Hessian
+            # J^T (a D) J + sum_v a S_v d^2 s_v, in one pass (MidedgeKinematics.hessian)
+            w = a[:, None] * S
+            np.matmul(w[:, None, :], J, out=g[sl, None, :])
             if order == 1:
                 continue
-            Hs = H[sl]
-            np.matmul(np.matmul(J.transpose(0, 2, 1), D), J, out=Hs)
-            self.kinematics.hessian_contract(state, S, out=Hs)
-            Hs *= a[:, None, None]
+            self.kinematics.hessian(state, w, a[:, None, None] * D, out=H[sl])
         if order == 0:
             return Evaluation(e)
         return Evaluation(e, g.reshape(m, 6, 3), H if order >= 2 else None)

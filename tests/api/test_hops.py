@@ -173,7 +173,7 @@ def test_metadata(client):
 
 def test_list(client):
     comps = client.get("/hops").json()
-    assert [c["Uri"] for c in comps] == ["/morph"]  # relative to the source, /hops
+    assert [c["Uri"] for c in comps] == ["/morph", "/fit"]  # relative to the source, /hops
     assert [p["Name"] for p in comps[0]["Inputs"]] == INPUTS
 
 

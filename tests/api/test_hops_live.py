@@ -208,12 +208,12 @@ def test_nan_result_is_500_not_cached(servers):
 
 
 def test_function_manager(servers):
-    """The documented Function Source, http://host:port/hops, lists morph; its menu entry is
-    the function's metadata URL; the server's root is never asked for."""
+    """The documented Function Source, http://host:port/hops, lists morph and fit; a menu
+    entry is the function's metadata URL; the server's root is never asked for."""
     main = servers["main"]
     hops = Hops(units="Centimeters", api_key=KEY)
     menu = hops.available_functions(main.url + "/hops")
-    assert menu == [("morph", main.url + "/hops/morph")]
+    assert menu == [("morph", main.url + "/hops/morph"), ("fit", main.url + "/hops/fit")]
     comp = hops.component(menu[0][1])
     assert comp.messages == [] and comp.outputs == OUTPUTS
     assert all(urllib.parse.urlsplit(e.url).path != "/" for e in hops.exchanges)

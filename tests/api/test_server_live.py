@@ -88,7 +88,12 @@ def test_sync_equals_headless(live_client, scene):
 
 
 def test_job_roundtrip_and_exports(live_client):
-    r = live_client.post("/v1/jobs", json=tiny())
+    # a mesh no other test of the session solves, so the server solves it cold: a warm
+    # start (server.warm_cache) reaches the same equilibrium by another path, compared
+    # within the tolerance in tests/api/test_warm_starts.py, not bit for bit as here
+    scene = tiny()
+    scene["mesh"] = {"size": 0.47}
+    r = live_client.post("/v1/jobs", json=scene)
     assert r.status_code == 202, r.text
     body = r.json()
     job_id = body["id"]
@@ -99,7 +104,7 @@ def test_job_roundtrip_and_exports(live_client):
     assert rec["progress"]["iteration"] >= 1 and rec["progress"]["residual"] is not None
     res = live_client.get(rec["result_url"])
     assert res.status_code == 200 and "content-disposition" not in res.headers
-    assert strip_timing(res.json()) == strip_timing(headless(tiny()))
+    assert strip_timing(res.json()) == strip_timing(headless(scene))
     result = res.json()
 
     import numpy as np

@@ -1,6 +1,6 @@
 """Command line: ``python -m solver run scene.json -o result.json``, ``python -m solver sweep
 spec.json --out DIR [--workers N | --scheduler ADDRESS]`` and ``python -m solver schema
-[scene|sweep]``."""
+[scene|sweep|fit]``."""
 
 from __future__ import annotations
 
@@ -122,8 +122,9 @@ def main(argv=None) -> int:
     where.add_argument("--scheduler", metavar="ADDRESS", default=None,
                        help="run on a Dask distributed cluster, e.g. tcp://host:8786")
     sw.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
-    sch = sub.add_parser("schema", help="print the JSON Schema of a scene (or a sweep spec)")
-    sch.add_argument("which", nargs="?", choices=("scene", "sweep"), default="scene")
+    sch = sub.add_parser("schema", help="print the JSON Schema of a scene (or a sweep spec, "
+                                        "or a fit problem)")
+    sch.add_argument("which", nargs="?", choices=("scene", "sweep", "fit"), default="scene")
     args = ap.parse_args(argv)
 
     if args.cmd == "schema":
@@ -131,6 +132,10 @@ def main(argv=None) -> int:
             from .sweep import SweepSpec
 
             schema = SweepSpec.model_json_schema()
+        elif args.which == "fit":
+            from .fit.problem import FitProblem
+
+            schema = FitProblem.model_json_schema()
         else:
             schema = Scene.model_json_schema()
         return 0 if _write_stdout(json.dumps(schema, indent=2)) else 141

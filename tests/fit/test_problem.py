@@ -134,3 +134,13 @@ def test_the_schema_is_published():
     schema = FitProblem.model_json_schema()
     assert set(schema["properties"]) == {"version", "scenes", "targets", "vary", "options"}
     assert "surface" in str(schema) and "curvature" in str(schema)
+
+
+def test_schema_of_a_fit_on_the_command_line(capsys):
+    import json
+
+    from solver.__main__ import main
+
+    assert main(["schema", "fit"]) == 0
+    schema = json.loads(capsys.readouterr().out)
+    assert {"scenes", "targets", "vary", "options"} <= set(schema["properties"])

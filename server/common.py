@@ -85,27 +85,42 @@ def _fields_error(msg: str, typ: str, ctx: dict | None = None) -> HTTPException:
     return HTTPException(422, [detail])
 
 
-def parse_fields(raw: str | None, fmt: str) -> tuple[str, ...] | None:
-    """The names in ``?fields=`` (None when it is absent); 422 for an unknown name, an
-    empty list, or a format other than JSON."""
+def parse_fields(raw: str | None, fmt: str, *, allowed: tuple[str, ...] = RESULT_FIELDS,
+                 what: str = "the result", example: str = "status,summary"
+                 ) -> tuple[str, ...] | None:
+    """The names in ``?fields=`` (None when it is absent); 422 for an unknown name (not in
+    ``allowed``, the top-level fields of ``what``), an empty list, or a format other than
+    JSON."""
     if raw is None:
         return None
     names = [n.strip() for n in raw.split(",")]
     names = [n for n in names if n]
     if not names:
-        raise _fields_error("fields names no field; give top-level fields of the result, "
-                            "comma-separated (e.g. fields=status,summary).", "value_error.fields")
+        raise _fields_error(f"fields names no field; give top-level fields of {what}, "
+                            f"comma-separated (e.g. fields={example}).", "value_error.fields")
     for n in names:
-        if n not in RESULT_FIELDS:
+        if n not in allowed:
             shown = n if len(n) <= 40 else n[:40] + "..."
             raise _fields_error(
-                f"fields names '{shown}', which is not a field of the result; the fields "
-                f"are {', '.join(RESULT_FIELDS)}.", "value_error.unknown_field",
-                {"field": shown, "allowed": list(RESULT_FIELDS)})
+                f"fields names '{shown}', which is not a field of {what}; the fields "
+                f"are {', '.join(allowed)}.", "value_error.unknown_field",
+                {"field": shown, "allowed": list(allowed)})
     if fmt != "json":
         raise _fields_error(f"fields applies to format=json only, not format={fmt}; leave "
                             "one of them out.", "value_error.fields_format")
     return tuple(dict.fromkeys(names))
+
+
+def result_ready(rec: dict, what: str = "job") -> None:
+    """409 unless the job of record ``rec`` is done (``Retry-After: 1`` while it is queued
+    or running); ``what`` names it in the message ("job", "fit")."""
+    state = rec["state"]
+    if state in ("queued", "running"):
+        raise HTTPException(409, f"The {what} is {state}; its result is not ready. Poll "
+                                 f"{rec['status_url']} or follow {rec['events_url']}.",
+                            headers={"Retry-After": "1"})
+    if state != "done":
+        raise HTTPException(409, f"The {what} is {state} and has no result: {rec['message']}")
 
 
 def select_fields(payload: bytes, names: tuple[str, ...]) -> bytes:

@@ -104,31 +104,15 @@ async def fit_result(svc, rec: dict, fmt: str, fields: str | None):
 
     from fastapi.responses import FileResponse, Response
 
-    from .common import select_fields
+    from .common import parse_fields, result_ready, select_fields
 
     if fmt != "json":
         raise _query_error("format", f"format={fmt}: a fit's result is JSON only (the fitted "
                            "panels' meshes are in its 'results'); leave format out.",
                            "value_error.format")
-    names = None
-    if fields is not None:
-        names = tuple(dict.fromkeys(n.strip() for n in fields.split(",") if n.strip()))
-        if not names:
-            raise _query_error("fields", "fields names no field; give top-level fields of the "
-                               "fit result, comma-separated (e.g. fields=status,values).",
-                               "value_error.fields")
-        bad = next((n for n in names if n not in FIT_FIELDS), None)
-        if bad is not None:
-            raise _query_error("fields", f"fields names '{bad[:40]}', which is not a field of "
-                               f"a fit result; the fields are {', '.join(FIT_FIELDS)}.",
-                               "value_error.unknown_field")
-    state = rec["state"]
-    if state in ("queued", "running"):
-        raise HTTPException(409, f"The fit is {state}; its result is not ready. Poll "
-                                 f"{rec['status_url']} or follow {rec['events_url']}.",
-                            headers={"Retry-After": "1"})
-    if state != "done":
-        raise HTTPException(409, f"The fit is {state} and has no result: {rec['message']}")
+    names = parse_fields(fields, fmt, allowed=FIT_FIELDS, what="a fit result",
+                         example="status,values")
+    result_ready(rec, "fit")
     src = svc.store.result_path(rec["id"])
     if not src.exists():
         raise HTTPException(404, "No job with this id; it may have expired.")

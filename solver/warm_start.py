@@ -160,8 +160,7 @@ def mesh_key(scene) -> str:
             keep["pattern"] = np.unique(a, return_inverse=True)[1].reshape(a.shape).tolist()
         elif fib["kind"] == "regions":
             keep["cutters"] = fib["cutters"]
-        data_ply = {"fibers": keep}
-        ply.clear()
-        ply.update(data_ply)
+        ply.clear()  # thickness, material and shrinkage do not change the mesh
+        ply["fibers"] = keep
     text = json.dumps(data, sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(text.encode()).hexdigest()

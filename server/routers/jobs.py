@@ -17,6 +17,7 @@ from ..common import (
     busy_error,
     file_headers,
     parse_fields,
+    result_ready,
     select_fields,
 )
 from ..exports import MEDIA_TYPES, render
@@ -102,13 +103,7 @@ async def result(svc: ServiceDep, job_id: str,
         return await fit_result(svc, fit, fmt, fields)
     names = parse_fields(fields, fmt)
     rec = _record_or_404(svc, job_id)
-    state = rec["state"]
-    if state in ("queued", "running"):
-        raise HTTPException(409, f"The job is {state}; its result is not ready. Poll "
-                                 f"{rec['status_url']} or follow {rec['events_url']}.",
-                            headers={"Retry-After": "1"})
-    if state != "done":
-        raise HTTPException(409, f"The job is {state} and has no result: {rec['message']}")
+    result_ready(rec)
     store = svc.store
     src = store.result_path(job_id)
     if not src.exists():  # expired between the lookup and now

@@ -94,6 +94,7 @@ bench: $(STAMP)
 	$(VPY) bench/fit.py --quick
 	$(VPY) bench/interactive.py --no-hops
 	$(VPY) bench/vs_libshell.py --sizes 441,1681
+	$(VPY) bench/slender.py --presets preview
 
 clean:
 	rm -rf $(VENV) .pytest_cache

@@ -42,9 +42,13 @@ Sections (each prints a table; ``--json FILE`` writes everything):
 
 ``sweep``      rows ``{case, mesh, tolerance, error, error_vs_finest, time_s, iterations,
                vertices, ...}`` (``mesh`` is h in cm; ``fraction`` is h / sqrt(area)).
-``presets``    The Timoshenko ribbon at each preset (median and fastest of ``--repeat`` runs):
+``presets``    Both bilayer ribbons at each preset (median and fastest of ``--repeat`` runs):
                error against the finite-strain theory and against bare 1.5 eps / t, time
-               relative to preview; targets preview < 5 %, default < 2 %, accurate < 0.5 %.
+               relative to preview; targets preview < 5 %, default < 2 %, accurate < 0.5 %;
+               ``bound`` says what set h (the rolled ribbon's curvature, k h <= 0.25 /
+               0.16 / 0.08).
+``target_error`` ``mesh.target_error`` on both ribbons (5, 2, 1, 0.5, 0.2 %; quick 2 and
+               0.5 %): true error, the estimate, whether it is below the target, the solves.
 ``order``      Observed order of convergence in h: least-squares slope of log(error) against
                log(h) at the tightest tolerance (error against theory where it applies and
                is above its floor, else against the finest run).
@@ -85,7 +89,6 @@ from common import json_safe
 import solver
 from solver import cases
 from solver.core.linalg import HAVE_CHOLMOD
-from solver.geometry.meshing import target_size
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -163,7 +166,8 @@ def run(scene, mesh, tol=None, repeat_short=REPEAT_SHORT):
                 vertices=int(r.diagnostics["vertices"]), k1=float(r.summary.k1),
                 k2=float(r.summary.k2), dir1_angle=float(r.summary.dir1_angle),
                 residual=float(r.residual), time_s=min(walls), times_s=walls,
-                solve_s=min(solves), size=float(target_size(sc)))
+                solve_s=min(solves), size=float(r.diagnostics["mesh_size"]["size"]),
+                size_bound=r.diagnostics["mesh_size"]["bound"])
 
 
 def curvature_error(k1, k2, ref):
@@ -210,39 +214,87 @@ def _pct(x, digits=3):
     return "-" if x is None else f"{100 * x:.{digits}g}%"
 
 
+PRESET_RIBBONS = {"timoshenko_ribbon": 0.01, "rolled_ribbon": 0.1}
+
+
 def presets_table(repeat=3, log=print):
-    """The Timoshenko ribbon at each preset: error and median wall time."""
-    scene = cases.bilayer_ribbon(thickness=0.2, shrinkage=0.01)
-    theory = timoshenko_theory(scene)
-    bare = 1.5 * 0.01 / 0.2
+    """Both bilayer ribbons at each preset: error and median wall time (the rolled one's
+    preset size is set by its curvature, k h <= 0.25 / 0.16 / 0.08)."""
     out = []
-    times = {p: [] for p in TARGETS}
-    res = {}
-    for _ in range(repeat):  # interleaved, so load drifts hit every preset alike
-        for p in TARGETS:
-            r = run(scene, {"preset": p}, repeat_short=1)
-            times[p].append(r["time_s"])
-            res[p] = r
-    log("\n[presets] Timoshenko ribbon (setup 1, isotropic stiffness, t = 0.2, eps = 0.01), "
-        f"median of {repeat} interleaved runs")
-    log(f"  {'preset':9} {'h':>7} {'verts':>6} {'it':>3} {'k1':>10} {'err':>8} "
-        f"{'err_bare':>8} {'target':>7} {'time_s':>7} {'x prev':>6} {'min_s':>6} {'x prev':>6}")
-    t_prev = statistics.median(times["preview"])
-    for p, target in TARGETS.items():
-        r = res[p]
-        err = curvature_error(r["k1"], r["k2"], theory)
-        err_bare = abs(r["k1"] - bare) / bare
-        tm = statistics.median(times[p])
-        row = dict(preset=p, mesh=r["size"], vertices=r["vertices"], iterations=r["iterations"],
-                   k1=r["k1"], error=err, error_vs_bare_timoshenko=err_bare, target=target,
-                   meets_target=err < target, meets_target_bare=err_bare < target,
-                   time_s=tm, time_min_s=min(times[p]), times_s=times[p],
-                   time_vs_preview=tm / t_prev,
-                   time_min_vs_preview=min(times[p]) / min(times["preview"]))
-        out.append(row)
-        log(f"  {p:9} {r['size']:7.4f} {r['vertices']:6d} {r['iterations']:3d} {r['k1']:10.6g} "
-            f"{_pct(err):>8} {_pct(err_bare):>8} {_pct(target, 1):>7} {tm:7.2f} "
-            f"{tm / t_prev:6.2f} {min(times[p]):6.2f} {row['time_min_vs_preview']:6.2f}")
+    for case, eps in PRESET_RIBBONS.items():
+        scene = cases.bilayer_ribbon(thickness=0.2, shrinkage=eps)
+        theory = timoshenko_theory(scene)
+        bare = 1.5 * eps / 0.2
+        times = {p: [] for p in TARGETS}
+        res = {}
+        for _ in range(repeat):  # interleaved, so load drifts hit every preset alike
+            for p in TARGETS:
+                r = run(scene, {"preset": p}, repeat_short=1)
+                times[p].append(r["time_s"])
+                res[p] = r
+        log(f"\n[presets] {case} (setup 1, isotropic stiffness, t = 0.2, eps = {eps:g}), "
+            f"median of {repeat} interleaved runs")
+        log(f"  {'preset':9} {'h':>7} {'bound':>9} {'verts':>6} {'it':>3} {'k1':>10} "
+            f"{'err':>8} {'err_bare':>8} {'target':>7} {'time_s':>7} {'x prev':>6} "
+            f"{'min_s':>6} {'x prev':>6}")
+        t_prev = statistics.median(times["preview"])
+        for p, target in TARGETS.items():
+            r = res[p]
+            err = curvature_error(r["k1"], r["k2"], theory)
+            err_bare = abs(r["k1"] - bare) / bare
+            tm = statistics.median(times[p])
+            row = dict(case=case, preset=p, mesh=r["size"], size_bound=r["size_bound"],
+                       vertices=r["vertices"], iterations=r["iterations"], k1=r["k1"],
+                       error=err, error_vs_bare_timoshenko=err_bare, target=target,
+                       meets_target=err < target, meets_target_bare=err_bare < target,
+                       time_s=tm, time_min_s=min(times[p]), times_s=times[p],
+                       time_vs_preview=tm / t_prev,
+                       time_min_vs_preview=min(times[p]) / min(times["preview"]))
+            out.append(row)
+            log(f"  {p:9} {r['size']:7.4f} {r['size_bound']:>9} {r['vertices']:6d} "
+                f"{r['iterations']:3d} {r['k1']:10.6g} {_pct(err):>8} {_pct(err_bare):>8} "
+                f"{_pct(target, 1):>7} {tm:7.2f} {tm / t_prev:6.2f} {min(times[p]):6.2f} "
+                f"{row['time_min_vs_preview']:6.2f}")
+    return out
+
+
+TARGET_ERRORS = (0.05, 0.02, 0.01, 0.005, 0.002)
+QUICK_TARGET_ERRORS = (0.02, 0.005)
+
+
+def target_table(targets, log=print):
+    """``mesh.target_error`` on both ribbons: the true error (against finite-strain
+    Timoshenko) must come out below the target."""
+    out = []
+    log("\n[target_error] both ribbons: true error against theory, the estimate, the solves")
+    log(f"  {'case':18} {'target':>7} {'true':>8} {'estimate':>8} {'met':>4} {'below':>5} "
+        f"{'solves':>6} {'vertices':>16} {'it':>9} {'time_s':>7}")
+    for case, eps in PRESET_RIBBONS.items():
+        scene = cases.bilayer_ribbon(thickness=0.2, shrinkage=eps)
+        theory = timoshenko_theory(scene)
+        for e in targets:
+            sc = copy.deepcopy(scene)
+            sc["mesh"] = {"target_error": e}
+            t0 = time.perf_counter()
+            r = solver.simulate(sc)
+            dt = time.perf_counter() - t0
+            est = r.error_estimate
+            err = curvature_error(r.summary.k1, r.summary.k2, theory)
+            rows = est.refinements if est is not None else []
+            row = dict(case=case, target=e, status=r.status, error=err,
+                       estimate=None if est is None else est.relative,
+                       met=bool(est is not None and est.met), below_target=err < e,
+                       solves=len(rows), vertices=[x.vertices for x in rows],
+                       iterations=[x.iterations for x in rows], time_s=dt)
+            out.append(row)
+            verts = "/".join(str(v) for v in row["vertices"])
+            its = "/".join(str(v) for v in row["iterations"])
+            log(f"  {case:18} {_pct(e, 1):>7} {_pct(err):>8} "
+                f"{_pct(row['estimate']) if row['estimate'] is not None else '-':>8} "
+                f"{'yes' if row['met'] else 'no':>4} {'yes' if err < e else 'NO':>5} "
+                f"{len(rows):6d} {verts:>16} {its:>9} {dt:7.2f}")
+    n_ok = sum(r["below_target"] for r in out)
+    log(f"  true error below the target: {n_ok} of {len(out)}")
     return out
 
 
@@ -456,6 +508,7 @@ def main(argv=None) -> int:
     print("Wall-clock timings on a shared machine are noisy; compare ratios within this run.")
     t0 = time.perf_counter()
     presets = presets_table(repeat)
+    targets = target_table(QUICK_TARGET_ERRORS if args.quick else TARGET_ERRORS)
     rows, refs = sweep(names, fr, tols, ref_f)
     order = observed_order(rows)
     tol_rows = tolerance_savings(rows)
@@ -468,7 +521,8 @@ def main(argv=None) -> int:
         print(f"Pareto plot written to {args.plot}")
     if args.json:
         out = dict(info=info, rows=rows, references=refs, presets=presets, order=order,
-                   tolerance=tol_rows, preset_study=study, richardson=richardson)
+                   tolerance=tol_rows, preset_study=study, richardson=richardson,
+                   target_error=targets)
         with open(args.json, "w", encoding="utf-8") as f:
             json.dump(json_safe(out), f, indent=1, allow_nan=False, default=str)
         print(f"rows written to {args.json}")

@@ -1104,14 +1104,20 @@ def render_bench(bench, md):
         "max(|dk1|, |dk2|) / max|k_ref| of the interior medians. Times are wall-clock seconds "
         "of one `simulate` call on a shared machine: compare ratios, not absolute values.",
         "",
-        "### Presets on the Timoshenko ribbon (setup 1, isotropic stiffness, t = 0.2, eps = 0.01)",
+        "### Presets on the bilayer ribbons (setup 1, isotropic stiffness, t = 0.2; eps = 0.01 "
+        "and the rolled one at 0.1)",
+        "",
+        "`bound` is what set the edge size: the area, the width, or the curvature (k h at most "
+        "0.25 / 0.16 / 0.08).",
         "",
     ]
     pr = bench["presets"]
-    md += [_table(["preset", "h [cm]", "vertices", "iterations", "k1", "error (finite-strain th.)",
-                   "error vs bare 1.5 eps/t", "target", "met (finite-strain / bare)",
-                   "median time [s]", "x preview", "fastest [s]", "x preview"],
-                  [[r["preset"], f"{r['mesh']:.4f}", r["vertices"], r["iterations"],
+    md += [_table(["case", "preset", "h [cm]", "bound", "vertices", "iterations", "k1",
+                   "error (finite-strain th.)", "error vs bare 1.5 eps/t", "target",
+                   "met (finite-strain / bare)", "median time [s]", "x preview", "fastest [s]",
+                   "x preview"],
+                  [[r.get("case", "timoshenko_ribbon"), r["preset"], f"{r['mesh']:.4f}",
+                    r.get("size_bound", "area"), r["vertices"], r["iterations"],
                     f"{r['k1']:.6f}", f"{100 * r['error']:.4f} %",
                     f"{100 * r['error_vs_bare_timoshenko']:.3f} %", f"{100 * r['target']:g} %",
                     ("yes" if r["meets_target"] else "NO") + " / "
@@ -1119,6 +1125,18 @@ def render_bench(bench, md):
                     f"{r['time_vs_preview']:.1f}", f"{r.get('time_min_s', r['time_s']):.2f}",
                     f"{r.get('time_min_vs_preview', r['time_vs_preview']):.1f}"] for r in pr]),
            ""]
+    if bench.get("target_error"):
+        md += ["### `mesh.target_error` on the ribbons", "",
+               "True error against finite-strain Timoshenko, the Richardson estimate of the "
+               "last two solves, and every solve's vertex count.", "",
+               _table(["case", "target", "true error", "estimate", "met", "true < target",
+                       "solves", "vertices", "iterations", "time [s]"],
+                      [[r["case"], f"{100 * r['target']:g} %", f"{100 * r['error']:.3g} %",
+                        "-" if r["estimate"] is None else f"{100 * r['estimate']:.3g} %",
+                        "yes" if r["met"] else "no", "yes" if r["below_target"] else "NO",
+                        r["solves"], " / ".join(map(str, r["vertices"])),
+                        " / ".join(map(str, r["iterations"])), f"{r['time_s']:.2f}"]
+                       for r in bench["target_error"]]), ""]
     tols = sorted({r["tolerance"] for r in bench["rows"]}, reverse=True)
     sweep = []
     for case in dict.fromkeys(r["case"] for r in bench["rows"]):
@@ -1223,7 +1241,9 @@ def render_bench(bench, md):
                f"{len(pts)} runs gives error = {C:.2f} (k h)^{p_:.2f}, so the targets need "
                + ", ".join(f"k h <= {v:.2f} for {n}" for n, v in need.items())
                + ". A mesh size proportional to sqrt(area) alone cannot guarantee this on "
-               "strongly curved panels (the rolled ribbon).", ""]
+               "strongly curved panels (the rolled ribbon), so the presets also keep the "
+               "plies' natural curvature times h at most 0.25 / 0.16 / 0.08 "
+               "(`solver.mesh_size`; the preset table above).", ""]
     rich = bench.get("richardson")
     if rich:
         ok = [r for r in rich if r["ratio"] is not None and r["case"] != "clt_small_plate"]

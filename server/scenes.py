@@ -27,7 +27,8 @@ from typing import cast
 from fastapi import HTTPException, Request
 
 import solver
-from solver.geometry.meshing import UNCOUNTABLE, too_many_vertices
+from solver.geometry.meshing import UNCOUNTABLE
+from solver.mesh_size import too_many_vertices
 from solver.scene.limits import NO_LIMITS, SceneTooLarge, check_limits
 
 from . import logs

@@ -16,7 +16,7 @@ from . import terms
 from .core.newton import MinimizeResult, minimize
 from .core.system import System
 from .fit import FitResult, fit
-from .geometry.meshing import estimate_vertices
+from .mesh_size import estimate_vertices
 from .result import Result
 from .scene.checks import parse_scene
 from .scene.errors import SceneError

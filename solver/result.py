@@ -94,6 +94,20 @@ class Summary(_Model):
     dir1_angle: float = Field(description="degrees in [0, 180) from +x, in the flat panel")
 
 
+class Refinement(_Model):
+    """One solve of a ``mesh.target_error`` refinement."""
+
+    size: float = Field(description="target edge length, scene units")
+    vertices: int
+    status: Status
+    iterations: int
+    k1: float
+    k2: float
+    relative: float | None = Field(description="estimated error (from the solve before), "
+                                   "None for the first")
+    time_s: float
+
+
 class ErrorEstimate(_Model):
     """Discretization error of ``summary`` from a companion solve at twice the mesh size.
 
@@ -115,6 +129,11 @@ class ErrorEstimate(_Model):
                            "coarse, or differs so much that it is not in the asymptotic range")
     time_s: float
     message: str
+    target: float | None = Field(default=None, description="mesh.target_error, when given")
+    met: bool | None = Field(default=None, description="target_error: relative <= target "
+                             "(and reliable)")
+    refinements: list[Refinement] | None = Field(
+        default=None, description="target_error: every solve, coarse to fine")
 
 
 class HistoryItem(_Model):
@@ -141,7 +160,8 @@ class Result(_Model):
     summary: Summary
     history: list[HistoryItem]
     error_estimate: ErrorEstimate | None = Field(
-        default=None, description="present when scene.mesh.estimate_error is true")
+        default=None, description="present when scene.mesh.estimate_error is true or "
+        "mesh.target_error is given")
     warnings: list[str] = Field(
         default_factory=list, description="sentences about a result that is valid but "
         "needs care, e.g. a panel that passes through itself (no self-contact is modelled)")

@@ -36,20 +36,22 @@ from .geometry.intersection import self_intersections
 from .geometry.meshing import PanelMesh, build_mesh
 from .geometry.panel import panel_polygon
 from .initial_guess import linear_guess
-from .laminate.clt import Laminate, laminate, plane_stress_Q
-from .laminate.fields import PlyFields, eigenstrains, ply_fields
+from .laminate.build import STRESS_SCALE, build_laminate
+from .laminate.clt import Laminate
+from .laminate.fields import PlyFields, ply_fields
 from .laminate.model import ShellModel, build_shell_model
+from .mesh_size import MeshSize, mesh_size
 from .result import Result
 from .scene.checks import parse_scene
-from .scene.errors import SceneError
 from .scene.limits import Limits
 from .scene.schema import Scene
+from .target_error import solve_to_target
 from .warm_start import WarmStart, as_warm_start, branch_report, choose_start
 
-__all__ = ["DEFAULT_MAX_VERTICES", "Setup", "build_laminate", "prepare", "simulate"]
+__all__ = ["DEFAULT_MAX_VERTICES", "STRESS_SCALE", "Setup", "build_laminate", "prepare",
+           "simulate"]
 
 DEFAULT_MAX_VERTICES = 200_000
-STRESS_SCALE = {"mm": 1.0, "cm": 100.0, "m": 1.0e6}  # N/unit^2 per MPa
 LENGTH_M = {"mm": 1e-3, "cm": 1e-2, "m": 1.0}  # metres per unit
 
 
@@ -71,6 +73,7 @@ class Setup:
     force_scale : the residual's force scale (module docstring).
     guess : True when ``X0`` is the linear-theory start.
     build_s : seconds spent building.
+    size : the :class:`~solver.mesh_size.MeshSize` the mesh was built for.
     """
 
     scene: Scene
@@ -84,6 +87,7 @@ class Setup:
     force_scale: float
     guess: bool
     build_s: float
+    size: MeshSize
 
 
 def prepare(scene, *, max_vertices: int | None = None, limits: Limits | None = None,
@@ -99,8 +103,9 @@ def prepare(scene, *, max_vertices: int | None = None, limits: Limits | None = N
         fx.check(sc)
     panel = panel_polygon(sc)
     points, segments = _mesh_constraints(active)
+    size = mesh_size(sc, panel=panel, active=active)
     mesh = build_mesh(sc, max_vertices=max_vertices or DEFAULT_MAX_VERTICES,
-                      extra_points=points, extra_segments=segments)
+                      extra_points=points, extra_segments=segments, curvature=size.curvature)
     fields = ply_fields(sc, mesh)
     lam = build_laminate(sc, fields, active)
     model = build_shell_model(mesh.vertices, mesh.faces, lam)
@@ -108,7 +113,7 @@ def prepare(scene, *, max_vertices: int | None = None, limits: Limits | None = N
     build = _build(sc, model, fields, lam, guess, active)
     scale = _force_scale(model, build)
     return Setup(sc, active, panel, mesh, fields, lam, model, build, scale, guess,
-                 time.perf_counter() - t0)
+                 time.perf_counter() - t0, size)
 
 
 def simulate(scene, *, progress=None, cancel=None, max_vertices: int | None = None,
@@ -157,6 +162,10 @@ def simulate(scene, *, progress=None, cancel=None, max_vertices: int | None = No
         :class:`solver.scene.limits.SceneTooLarge` for a scene over a size limit or a mesh
         over ``max_vertices``.
     """
+    if _target_error(scene) is not None:
+        return solve_to_target(scene, simulate, max_vertices=max_vertices, limits=limits,
+                               cancel=cancel, progress=progress, initial_guess=initial_guess,
+                               linear_solver=linear_solver, continuation=continuation)
     t0 = time.perf_counter()
     st = prepare(scene, max_vertices=max_vertices, limits=limits, initial_guess=initial_guess)
     sc, model, mesh, build, scale = st.scene, st.model, st.mesh, st.build, st.force_scale
@@ -216,6 +225,7 @@ def simulate(scene, *, progress=None, cancel=None, max_vertices: int | None = No
         warnings=warnings,
         diagnostics=dict(
             vertices=model.n_mesh, faces=int(mesh.faces.shape[0]), dofs=3 * model.system.n,
+            mesh_size=st.size.to_dict(),
             force_scale=scale, factorizations=res.n_factorizations,
             corrected_steps=res.n_corrected,
             solver_timing=res.timing, assembled_terms=res.terms, stable=res.stable,
@@ -229,6 +239,15 @@ def simulate(scene, *, progress=None, cancel=None, max_vertices: int | None = No
         result.set_warm_start(WarmStart.of(rest=mesh.vertices, faces=mesh.faces, x=res.x,
                                            summary=an.summary, guess=build.X0))
     return result
+
+
+def _target_error(scene):
+    """``mesh.target_error`` of a scene dict or Scene, or None (a malformed one is left to
+    the parse, which names it)."""
+    if isinstance(scene, Scene):
+        return scene.mesh.target_error
+    mesh = scene.get("mesh") if isinstance(scene, dict) else None
+    return mesh.get("target_error") if isinstance(mesh, dict) else None
 
 
 def _warnings(x: np.ndarray, faces: np.ndarray, units: str) -> list[str]:
@@ -248,25 +267,6 @@ def _mesh_constraints(active) -> tuple[np.ndarray, list]:
     parts = [fx.mesh_constraints() for fx in active]
     points = np.vstack([np.zeros((0, 2))] + [p for p, _ in parts])
     return points, [s for _, segs in parts for s in segs]
-
-
-def build_laminate(sc: Scene, fields: PlyFields, active) -> Laminate:
-    """Each face's CLT stiffness and natural state, from its plies and the effects' stretches."""
-    stretch = None
-    for fx in active:
-        s = fx.stretch(fields)
-        if s is not None:
-            stretch = s if stretch is None else (stretch[0] * s[0], stretch[1] * s[1])
-    angle = np.deg2rad(np.nan_to_num(fields.angle, nan=0.0))
-    # moduli: MPa = N/mm^2 -> N/unit^2, so forces are newtons in every unit system
-    Q = plane_stress_Q(fields.E1, fields.E2, fields.G12, fields.nu12) * STRESS_SCALE[sc.units]
-    lam = laminate(thickness=fields.thickness, Q=Q, angle=angle,
-                   eigenstrain=eigenstrains(fields, stretch))
-    if not (np.all(np.isfinite(lam.C)) and np.all(np.isfinite(lam.s_star))):
-        raise SceneError(("plies",), "The plies' stiffness or thickness is too large to "
-                         "compute with (the laminate stiffness overflows); check the units "
-                         "and magnitudes of thickness and moduli.")
-    return lam
 
 
 def _guess(model, lam: Laminate, load: float = 1.0) -> np.ndarray:

@@ -148,6 +148,7 @@ def mesh_key(scene) -> str:
     Scenes with equal keys get the same mesh, as far as the scene says; the warm start
     itself checks the mesh exactly.
     """
+    from .mesh_size import mesh_size
     from .scene.checks import parse_scene
 
     sc = parse_scene(scene)
@@ -162,5 +163,7 @@ def mesh_key(scene) -> str:
             keep["cutters"] = fib["cutters"]
         ply.clear()  # thickness, material and shrinkage do not change the mesh
         ply["fibers"] = keep
+    # a preset's size also follows the plies' curvature (solver.mesh_size), in steps
+    data["mesh_size"] = repr(mesh_size(sc).size)
     text = json.dumps(data, sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(text.encode()).hexdigest()

@@ -187,10 +187,13 @@ def annotate_scene(comps: dict) -> None:
             "number or with equal transverse and fiber values.")
     mesh = comps.get("MeshSpec")
     if mesh is not None:
-        _append(mesh, "Give `preset` or `size`, not both (neither: preset 'default').")
-        mesh.setdefault("not", {"required": ["preset", "size"],
-                                "properties": {"preset": {"type": "string"},
-                                               "size": {"type": "number"}}})
+        _append(mesh, "Give one of `preset`, `size` and `target_error` (none: preset "
+                "'default').")
+        types = {"preset": "string", "size": "number", "target_error": "number"}
+        pairs = [("preset", "size"), ("preset", "target_error"), ("size", "target_error")]
+        mesh.setdefault("not", {"anyOf": [
+            {"required": [a, b], "properties": {a: {"type": types[a]}, b: {"type": types[b]}}}
+            for a, b in pairs]})
         _append(_prop(comps, "MeshSpec", "size"), "Capped at the panel's diagonal.")
     direction = _prop(comps, "Gravity", "direction")
     if direction is not None:

@@ -13,7 +13,9 @@
    held fixed in every step (:mod:`solver.core.constraints`).
 3. Line search: backtracking (Armijo) on the energy; a non-finite energy is a rejection,
    and a model whose step is rejected is replaced by the next one
-   (:mod:`solver.core.linesearch`).
+   (:mod:`solver.core.linesearch`). A step cut to a quarter or less is also tried damped
+   (the same model plus a diagonal shift), and the lower energy wins; a convexified
+   model's full step that points the way of the previous step is extrapolated.
 4. Update, and assemble energy, gradient and exact Hessian at the new iterate (the
    sparsity pattern is built once and reused).
 
@@ -39,7 +41,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .constraints import constrain, held_dofs, rigid_vertices
-from .direction import descent_direction, model_hessians
+from .direction import descent_direction, model_hessians, shifted
 from .linalg import Factorizer, NotPositiveDefinite
 from .linesearch import backtrack_curve
 from .stability import escape_saddle, is_positive_definite
@@ -49,6 +51,14 @@ STATUSES = ("converged", "max_iterations", "stalled", "cancelled")
 MAX_MODELS = 25  # model Hessians tried per iteration before the solver gives up
 MAX_ESCAPES = 5  # saddle escapes before a saddle is reported as the end point
 FLOOR_FACTOR = 100.0  # round-off floor = FLOOR_FACTOR * the net-force noise of the assembly
+# Damped retry of a cut step (_damped) and extrapolation of aligned steps (_aligned); the
+# values were measured on bench/slender.py, bench/hanging_net.py and a family of 12
+# hanging nets (45 x 45 at rest 0.97: 25 -> 18 iterations; see docs/model.md); ALIGN_COS
+# 0.95 extrapolated too often on slender panels at the default mesh (plate100 13 -> 18):
+DAMP_CUT = 0.25  # a step accepted at this length or shorter is also tried damped
+DAMP_START = 1e-4  # first damping shift, times the mean |diagonal| of the model (1e-3: worse)
+DAMP_TRIES = 3  # shifts tried, tenfold apart, while the damped step is cut too
+ALIGN_COS = 0.98  # cosine to the previous step above which a step is "the same way"
 
 
 @dataclass
@@ -85,9 +95,11 @@ class MinimizeResult:
     history : list of dict
         One entry per iteration, the start as iteration 0 (empty for a non-finite
         start): ``iteration`` (int), ``energy`` (float), ``residual`` (float), ``step``
-        (float, line-search step length, 1.0 for a saddle escape, 0.0 at the start) and
-        ``regularization`` (str: the model Hessian of the step, ``"none"`` for the exact
-        one, ``"psd"``, ``"psd+shift(mu)"``, or ``"saddle-escape"``).
+        (float, line-search step length, above 1 when extrapolated, 1.0 for a saddle
+        escape, 0.0 at the start) and ``regularization`` (str: the model Hessian of the
+        step, ``"none"`` for the exact one, ``"psd"``, ``"psd+shift(mu)"``,
+        ``"none+damped(mu)"`` or ``"psd+damped(mu)"`` (the damped retry of a cut step, see
+        :func:`minimize`), or ``"saddle-escape"``).
     force_scale : float
         Force scale F of the residual (energy / length; 1.0 for a non-finite start).
     stable : bool or None
@@ -159,6 +171,30 @@ def minimize(system: System, X0, *, tol: float = 1e-8, max_iter: int = 200, call
     Returns
     -------
     MinimizeResult
+
+    Notes
+    -----
+    Two step controls on top of the model sequence, both measured on the hanging net
+    (``bench/hanging_net.py``) and the slender panels (``bench/slender.py``):
+
+    - Damped retry. A step the line search cut to ``DAMP_CUT`` of the model's step or
+      less says the model is poor that far out (soft modes of a hanging net, a panel
+      turning). The same model plus ``mu I`` (Levenberg-Marquardt: the soft components
+      shrink, the step turns toward the gradient) is factored and line-searched too,
+      ``mu`` from ``DAMP_START`` times the mean diagonal (or a tenth of the last shift
+      that won) up tenfold while its step is cut as well, and the lower energy of all is
+      taken: a line search that falls back on a trust-region-like step when the model
+      fails (Nocedal and Yuan, "Combining trust region and line search techniques",
+      1998; More, "The Levenberg-Marquardt algorithm: implementation and theory", 1978).
+      Costs factorizations only in cut iterations; a full step never triggers it, so the
+      quadratic end is kept.
+    - Extrapolation. A convexified model (projection or shift) is stiffer than the
+      energy where elements are compressed, and its steps then crawl in one direction:
+      on the net, consecutive projected steps had cosines 0.93-0.998 and lengths falling
+      by 0.7 per step, the energy along each falling to 2-4 times its length. When such
+      a step (cosine to the previous step above ``ALIGN_COS``) is accepted in full, the
+      line search extrapolates (:func:`solver.core.linesearch.backtrack_curve`). Never
+      for the exact Hessian's step, whose unit length gives quadratic convergence.
     """
     t_start = time.perf_counter()
     x, run = _setup(system, X0, fixed, hessian, linear_solver)
@@ -172,6 +208,7 @@ def minimize(system: System, X0, *, tol: float = 1e-8, max_iter: int = 200, call
     notes: list[str] = []
     nit = escapes = 0
     mu_last = 0.0  # shift of the last accepted shifted step: where the next shifts start
+    prev_step = None  # the last accepted Newton step (3n,); None at the start, after escapes
     watch = _Watch(best=(asm.energy, x.copy(), asm), stagnation=_Stagnation(r),
                    callback=callback)
 
@@ -184,6 +221,7 @@ def minimize(system: System, X0, *, tol: float = 1e-8, max_iter: int = 200, call
                 break
             assert verdict.x is not None  # no status: the verdict escaped a saddle
             x, escapes, nit = verdict.x, escapes + 1, nit + 1
+            prev_step = None
             asm = run.assemble(x)
             r, g = run.residual(asm)
             history.append(_entry(nit, asm, r, 1.0, "saddle-escape"))
@@ -191,12 +229,14 @@ def minimize(system: System, X0, *, tol: float = 1e-8, max_iter: int = 200, call
         if nit >= max_iter:
             status = "max_iterations"
             break
-        step = _newton_step(run, x, asm, g, r < 1e3 * tol, mu_last, hessian == "exact")
+        step = _newton_step(run, x, asm, g, r < 1e3 * tol, mu_last, hessian == "exact",
+                            prev_step)
         if step is None:
             status = "stalled"
             notes.append("no model Hessian gave a step that lowers the energy")
             break
         mu_last = _remember_shift(mu_last, step.mu, step.alpha)
+        prev_step = (step.x - x).reshape(-1)
         E_prev, x = asm.energy, step.x
         asm = run.assemble(x)
         nit += 1
@@ -240,6 +280,7 @@ class _Run:
     rigid_verts: tuple[int, int, int] | None  # 3-2-1 vertices, None if no mode is removed
     timing: dict  # wall seconds per phase, see MinimizeResult.timing
     F: float = 1.0  # force scale of the residual
+    damp: float = 0.0  # shift of the last damped retry that won (see _damped)
     corrected: int = 0  # steps taken along the second-order corrected curve
 
     def assemble(self, x: np.ndarray) -> Assembly:
@@ -398,7 +439,8 @@ class _Step:
 
 
 def _newton_step(run: _Run, x: np.ndarray, asm: Assembly, g: np.ndarray, flat_ok: bool,
-                 mu_last: float, exact: bool) -> _Step | None:
+                 mu_last: float, exact: bool, prev_step: np.ndarray | None = None
+                 ) -> _Step | None:
     """Direction and line search: models in turn until the line search accepts a step.
 
     Parameters
@@ -416,6 +458,8 @@ def _newton_step(run: _Run, x: np.ndarray, asm: Assembly, g: np.ndarray, flat_ok
         Shift of the last accepted shifted step.
     exact : bool
         Try the exact Hessian first (``hessian="exact"``).
+    prev_step : ndarray, shape (3n,), optional
+        The previous accepted step (for the extrapolation of aligned steps).
 
     Returns
     -------
@@ -426,28 +470,105 @@ def _newton_step(run: _Run, x: np.ndarray, asm: Assembly, g: np.ndarray, flat_ok
     models = model_hessians(run.system, asm, held, mu_last, exact)
     for _ in range(MAX_MODELS):
         t0 = time.perf_counter()
-        reg, mu, H = next(models)
-        try:
-            solve = run.fac.factor(H)
-        except NotPositiveDefinite:
-            solve = None
+        reg, mu, H = next(models)  # building a model (the projection) counts as factoring
         run.timing["factor_s"] += time.perf_counter() - t0
-        if solve is None:
+        found = _model_step(run, x, asm, g, held, H, flat_ok, reg != "none", prev_step)
+        if found is None:
             continue
-        t0 = time.perf_counter()
-        direction = descent_direction(solve, g, held)
-        run.timing["solve_s"] += time.perf_counter() - t0
-        if direction is None:
-            continue
-        p, slope = direction
-        t0 = time.perf_counter()
-        q = _correction(run, x, p, solve, held)
-        found = backtrack_curve(run.system, x, p, q, asm.energy, slope, flat_ok=flat_ok)
-        run.timing["line_search_s"] += time.perf_counter() - t0
-        if found is not None:
-            run.corrected += found[2]
-            return _Step(found[1], found[0], reg, mu)
+        if found[0] <= DAMP_CUT and not mu:  # a shifted model's own ladder does this
+            found, reg = _damped(run, x, asm, g, held, H, flat_ok, prev_step, found, reg)
+        run.corrected += found[2]
+        return _Step(found[1], found[0], reg, mu)
     return None
+
+
+def _model_step(run: _Run, x: np.ndarray, asm: Assembly, g: np.ndarray, held: np.ndarray,
+                H, flat_ok: bool, convexified: bool, prev_step: np.ndarray | None
+                ) -> tuple[float, np.ndarray, bool] | None:
+    """Factor the model ``H``, take its step, correct it and line-search it.
+
+    Parameters
+    ----------
+    run, x, asm, g, flat_ok
+        As in :func:`_newton_step`.
+    held : ndarray of int
+        Flat DOF indices held in the step.
+    H : csr_matrix, shape (3n, 3n)
+        The model, held DOFs decoupled.
+    convexified : bool
+        ``H`` is not the exact Hessian: its full step may be extrapolated when it points
+        the way of ``prev_step`` (see :func:`minimize`).
+    prev_step : ndarray, shape (3n,), or None
+
+    Returns
+    -------
+    (alpha, x_new, curved) or None
+        As :func:`solver.core.linesearch.backtrack_curve`; None if ``H`` is not positive
+        definite, its step does not descend, or the line search fails.
+    """
+    t0 = time.perf_counter()
+    try:
+        solve = run.fac.factor(H)
+    except NotPositiveDefinite:
+        solve = None
+    run.timing["factor_s"] += time.perf_counter() - t0
+    if solve is None:
+        return None
+    t0 = time.perf_counter()
+    direction = descent_direction(solve, g, held)
+    run.timing["solve_s"] += time.perf_counter() - t0
+    if direction is None:
+        return None
+    p, slope = direction
+    t0 = time.perf_counter()
+    q = _correction(run, x, p, solve, held)
+    found = backtrack_curve(run.system, x, p, q, asm.energy, slope, flat_ok=flat_ok,
+                            extrapolate=convexified and _aligned(p, prev_step))
+    run.timing["line_search_s"] += time.perf_counter() - t0
+    return found
+
+
+def _damped(run: _Run, x: np.ndarray, asm: Assembly, g: np.ndarray, held: np.ndarray, H,
+            flat_ok: bool, prev_step: np.ndarray | None, found: tuple, reg: str
+            ) -> tuple[tuple, str]:
+    """The damped retry of a step cut to ``DAMP_CUT`` or less (see :func:`minimize`).
+
+    ``H + mu I`` for ``mu`` from ``max(DAMP_START * mean|diag H|, run.damp / 10)`` up
+    tenfold, at most ``DAMP_TRIES`` shifts, stopping at the first whose step is not cut
+    too; the lowest energy among ``found`` (the model's own step) and the damped steps
+    wins. ``run.damp`` remembers the winning shift.
+
+    Returns
+    -------
+    (found, regularization)
+        The winning line-search result and its history label (``reg`` unchanged when the
+        model's own step won, else ``reg + "+damped(mu)"``).
+    """
+    best, best_reg = found, reg
+    E_best = run.system.energy(found[1])
+    dscale = float(np.mean(np.abs(H.diagonal()))) or 1.0
+    mu = max(DAMP_START * dscale, 0.1 * run.damp)
+    for _ in range(DAMP_TRIES):
+        t0 = time.perf_counter()
+        Hs = shifted(run.system, H, mu)
+        run.timing["factor_s"] += time.perf_counter() - t0
+        trial = _model_step(run, x, asm, g, held, Hs, flat_ok, True, prev_step)
+        if trial is not None:
+            E = run.system.energy(trial[1])
+            if E < E_best:
+                best, best_reg, E_best, run.damp = trial, f"{reg}+damped({mu:.3g})", E, mu
+            if trial[0] > DAMP_CUT:
+                break
+        mu *= 10.0
+    return best, best_reg
+
+
+def _aligned(p: np.ndarray, prev: np.ndarray | None) -> bool:
+    """``p`` points the way of the previous step: cosine above ``ALIGN_COS``."""
+    if prev is None:
+        return False
+    norms = float(np.linalg.norm(p) * np.linalg.norm(prev))
+    return norms > 0 and float(p @ prev) > ALIGN_COS * norms
 
 
 def _correction(run: _Run, x: np.ndarray, p: np.ndarray, solve: Callable,

@@ -231,12 +231,16 @@ class System:
 
     def projected_hessian(self, assembly: Assembly) -> sp.csr_matrix:
         """Hessian with every element block projected to its PSD part (eigenvalues
-        clamped at zero); a convex model used only where the exact one is indefinite."""
+        clamped at zero); a convex model used only where the exact one is indefinite.
+        A term's closed-form projection (``Evaluation.projected``) is used where given."""
         blocks = []
         for ev in assembly.evaluations:
             H = ev.hessian
             if H is None or H.size == 0:
                 blocks.append(H)
+                continue
+            if ev.projected is not None:
+                blocks.append(ev.projected())
                 continue
             w, V = np.linalg.eigh(H)
             if np.all(w >= 0):

@@ -14,7 +14,9 @@ rejected: least_squares shrinks its trust region, L-BFGS-B's line search backs o
 fit thus stays on the branch it started on.
 
 Fixed mesh. Every forward solve of a scene must have the mesh of the first (warm starts
-and the field map need it). Only pixel matrices change a mesh (the mesher follows borders
+and the field map need it). A preset's size follows the plies' curvature, so each scene's
+mesh size is frozen at its start's (a ``target_error`` mesh is the error model's size,
+not refined). Pixel matrices change a mesh (the mesher follows borders
 between pixels of different angle): a ply whose pixel angles are varied is meshed with
 every pixel border, by keeping neighbouring pixels distinct (equal neighbours are moved
 apart by 1e-9 degree steps, far below anything physical).
@@ -110,6 +112,21 @@ def _diagonal(raw: dict) -> float:
 
     x0, y0, x1, y1 = panel_polygon(parse_scene(raw)).bounds
     return float(math.hypot(x1 - x0, y1 - y0))
+
+
+def _freeze_mesh_size(raw: dict) -> None:
+    """Give ``raw`` the explicit mesh size its start gets: a preset's (or target_error's)
+    size follows the plies' curvature (:mod:`solver.mesh_size`), which a fit changes."""
+    from ..mesh_size import mesh_size
+
+    try:
+        h = mesh_size(raw).size
+    except SceneError:  # the first forward solve reports it
+        return
+    mesh = dict(raw.get("mesh") or {})
+    for k in ("preset", "target_error"):
+        mesh.pop(k, None)
+    raw["mesh"] = dict(mesh, size=h)
 
 
 def _distinct(a: np.ndarray) -> np.ndarray:

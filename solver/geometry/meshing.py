@@ -26,8 +26,13 @@ Mesh size (``scene.mesh``), in scene units:
   at most 1/:data:`MIN_ELEMENTS_ACROSS` of the panel's narrowest width (the short side of
   its minimum rotated rectangle), so a narrow ribbon still has that many elements across.
   For a square panel: ``preview`` (1/12) ~ 220 vertices, ``default`` (1/24) ~ 770,
-  ``accurate`` (1/48) ~ 2900. These fractions are provisional; a convergence study tunes
-  them.
+  ``accurate`` (1/48) ~ 2900. A curved panel's mesh is finer where the area alone would
+  miss the preset's accuracy: the curvature error is about :data:`ERROR_COEFF` (k h)^2, so
+  h also keeps k h at most :data:`KH_BOUND` of the preset, k the largest curvature the plies
+  want (the caller computes it: :func:`solver.mesh_size.expected_curvature`).
+- ``{"target_error": e}``: the size the error model gives for e (k h at most
+  sqrt(e / ERROR_COEFF)), at least the preview's resolution; ``simulate`` then refines it
+  until the Richardson estimate is below e.
 
 Pattern (``scene.mesh.pattern``):
 
@@ -65,16 +70,28 @@ from .panel import panel_polygon
 
 __all__ = [
     "MIN_ANGLE",
+    "ERROR_COEFF",
+    "KH_BOUND",
     "MIN_ELEMENTS_ACROSS",
     "PRESET_FRACTIONS",
     "PanelMesh",
     "build_mesh",
     "estimate_vertices",
+    "kh_bound",
+    "size_choice",
     "target_size",
 ]
 
 #: h = fraction * sqrt(panel area) for each ``mesh.preset`` (tuned later by a study).
 PRESET_FRACTIONS = {"preview": 1.0 / 12.0, "default": 1.0 / 24.0, "accurate": 1.0 / 48.0}
+#: The curvature error of the discretization is about ERROR_COEFF (k h)^2 (fitted on the
+#: bilayer ribbons of bench/accuracy_vs_time.py, docs/validation.md: 0.65 (k h)^1.98).
+ERROR_COEFF = 0.65
+#: Presets keep the expected curvature times the edge length below these: by the error
+#: model 4.1 %, 1.7 % and 0.42 %, inside the presets' 5 %, 2 % and 0.5 %.
+KH_BOUND = {"preview": 0.25, "default": 0.16, "accurate": 0.08}
+#: A curvature-bound size is h0 * 2^(-j / LADDER) (j the fewest steps that meet the bound).
+LADDER = 4
 #: Presets give at least this many elements across the panel's narrowest width.
 MIN_ELEMENTS_ACROSS = 3
 #: Triangle's minimum angle (degrees) for the quality mesh.
@@ -127,6 +144,7 @@ class PanelMesh:
     regions: list  # shapely Polygons: faces of the arrangement (index = region id)
     boundary_edges: np.ndarray  # (b, 2) int, on the outline or hole boundaries, panel on the left
     size: float = math.nan  # the target edge length h it was built for
+    size_bound: str = "given"  # what set h: "given", "area", "width" or "curvature"
 
     @property
     def n_vertices(self) -> int:
@@ -178,22 +196,48 @@ def _diagonal(panel: Polygon) -> float:
     return math.hypot(maxx - minx, maxy - miny)
 
 
-def _target_size(scene: Scene, panel: Polygon) -> float:
-    if scene.mesh.size is not None:  # as given (a size beyond the panel's is the panel's)
-        return min(float(scene.mesh.size), _diagonal(panel))
-    preset = scene.mesh.preset
-    assert preset is not None  # MeshSpec sets the default preset when no size is given
-    h = PRESET_FRACTIONS[preset] * math.sqrt(panel.area)
+def size_choice(scene: Scene, panel: Polygon, curvature: float = 0.0) -> tuple[float, str]:
+    """Target edge length h (scene units) and the bound that set it (see the module doc):
+    ``"given"`` (``mesh.size``), ``"area"`` (the preset's fraction of sqrt(area)),
+    ``"width"`` (elements across the narrowest width) or ``"curvature"`` (k h bound).
+
+    ``curvature`` is the largest curvature magnitude expected (1 / scene unit; 0 for
+    none): presets and ``mesh.target_error`` keep ``curvature * h`` at most
+    :func:`kh_bound`, stepping h down a ladder of factors 2^(-1/4) from the area/width
+    size, so that scenes whose curvature differs a little (a slider drag) share a mesh.
+    """
+    mesh = scene.mesh
+    if mesh.size is not None:  # as given (a size beyond the panel's is the panel's)
+        return min(float(mesh.size), _diagonal(panel)), "given"
+    preset = mesh.preset or "preview"  # target_error: at least the preview's resolution
+    h, bound = PRESET_FRACTIONS[preset] * math.sqrt(panel.area), "area"
     w = narrowest_width(panel)
-    if w > 0:
-        h = min(h, w / MIN_ELEMENTS_ACROSS)
-    return h
+    if w > 0 and w / MIN_ELEMENTS_ACROSS < h:
+        h, bound = w / MIN_ELEMENTS_ACROSS, "width"
+    kh = kh_bound(mesh)
+    if curvature > 0 and math.isfinite(curvature) and curvature * h > kh:
+        steps = math.ceil(LADDER * math.log2(curvature * h / kh) - 1e-9)
+        h, bound = h * 2.0 ** (-steps / LADDER), "curvature"
+    return h, bound
 
 
-def target_size(scene) -> float:
-    """Target edge length h (scene units) from ``mesh.size`` or the preset (see module doc)."""
+def kh_bound(mesh) -> float:
+    """The largest curvature times edge length that a mesh spec allows: the preset's
+    :data:`KH_BOUND`, or for ``target_error`` e the error model's sqrt(e / ERROR_COEFF)."""
+    if mesh.target_error is not None:
+        return math.sqrt(float(mesh.target_error) / ERROR_COEFF)
+    return KH_BOUND[mesh.preset or "default"]
+
+
+def _target_size(scene: Scene, panel: Polygon, curvature: float = 0.0) -> float:
+    return size_choice(scene, panel, curvature)[0]
+
+
+def target_size(scene, *, curvature: float = 0.0) -> float:
+    """Target edge length h (scene units) from ``mesh.size`` or the preset (see module doc);
+    ``curvature``: the largest curvature expected (:func:`size_choice`)."""
     scene = _as_scene(scene)
-    return _target_size(scene, panel_polygon(scene))
+    return _target_size(scene, panel_polygon(scene), curvature)
 
 
 def _pixel_borders(angles, panel: Polygon):
@@ -221,7 +265,7 @@ def _pixel_borders(angles, panel: Polygon):
     return float(length), int(nodes.sum()), min(dx, dy)
 
 
-def estimate_vertices(scene, *, limit: int | None = None) -> int:
+def estimate_vertices(scene, *, limit: int | None = None, curvature: float = 0.0) -> int:
     """An upper bound of the mesh's vertex count, without meshing it.
 
     The mesh's size follows its size field: h in the open, finer near small features
@@ -250,6 +294,9 @@ def estimate_vertices(scene, *, limit: int | None = None) -> int:
     the real count; for random meshes a median of about 1.15 times it and rarely over 2x
     (tests/validation/test_vertex_estimate.py).
 
+    ``curvature``: the largest curvature expected, which bounds a preset's size
+    (:func:`size_choice`); :func:`solver.estimate_vertices` computes it from the plies.
+
     ``limit`` (default :data:`COUNT_CAP`) is where counting stops: a scene over it gets a
     number over it (the cheap count, or ``limit`` + 1 when the feature mesh alone needs
     more), which is all a limit check needs. Supports are taken from
@@ -262,7 +309,7 @@ def estimate_vertices(scene, *, limit: int | None = None) -> int:
     scene = _as_scene(scene)
     cap = COUNT_CAP if limit is None else max(1, int(limit))
     try:
-        return _estimate_vertices(scene, cap)
+        return _estimate_vertices(scene, cap, curvature=curvature)
     except Exception:  # shapely.errors.GEOSException, OverflowError, ZeroDivisionError, ...
         return UNCOUNTABLE
 
@@ -280,9 +327,9 @@ def _supports(scene: Scene) -> tuple[np.ndarray, list]:
 
 
 def _estimate_vertices(scene: Scene, cap: int, inp: _MeshInput | None = None,
-                       extra=None, cheap_only: bool = False) -> int:
+                       extra=None, cheap_only: bool = False, curvature: float = 0.0) -> int:
     panel = panel_polygon(scene) if inp is None else inp.panel
-    h = _target_size(scene, panel)
+    h = _target_size(scene, panel, curvature)
     points, segments = _supports(scene) if extra is None else extra
     cheap = _cheap_count(scene, panel, h, points, segments)
     if not math.isfinite(cheap) or cheap >= UNCOUNTABLE:
@@ -612,9 +659,11 @@ def _hole_points(inp: _MeshInput) -> np.ndarray:
     return np.asarray(holes, dtype=float).reshape(-1, 2)
 
 
-def too_many_vertices(scene, est: int, limit: int, *, sync: bool = False) -> str:
+def too_many_vertices(scene, est: int, limit: int, *, sync: bool = False,
+                      curvature: float = 0.0) -> str:
     """The sentence refusing a mesh of ``est`` estimated vertices over ``limit``: it says
-    what is actually too large, and which coarser mesh (if any) would fit."""
+    what is actually too large, and which coarser mesh (if any) would fit (``curvature``
+    as for :func:`size_choice`)."""
     scene = _as_scene(scene)
     about = ("an uncountable number of" if est >= UNCOUNTABLE else
              f"over {limit:,}" if est == limit + 1 else f"about {est:,}")
@@ -622,19 +671,30 @@ def too_many_vertices(scene, est: int, limit: int, *, sync: bool = False) -> str
     if sync:
         return (f"{head} for synchronous solves; submit the scene to /v1/jobs instead "
                 "(POST /v1/jobs), or choose a coarser mesh.")
-    coarsest = _coarsest(scene, limit)
+    coarsest = _coarsest(scene, limit, curvature)
     if coarsest is None:
         return (f"{head}, and no mesh of this panel fits: even the coarsest one would have "
                 f"more. {_what_is_large(scene)}")
     spec, n = coarsest
-    return f"{head}; choose a coarser mesh: {spec} gives about {n:,} vertices."
+    why = ""
+    h, bound = size_choice(scene, panel_polygon(scene), curvature)
+    if bound == "curvature":
+        why = (f" (the mesh size {h:.3g} keeps {_kh_text(scene.mesh)} with the expected "
+               f"curvature {curvature:.3g} per {scene.units}: a strongly curved panel needs "
+               "a fine mesh for that accuracy)")
+    return f"{head}{why}; choose a coarser mesh: {spec} gives about {n:,} vertices."
+
+
+def _kh_text(mesh) -> str:
+    return f"curvature x size <= {kh_bound(mesh):.3g}"
 
 
 def _with_mesh(scene: Scene, **mesh) -> Scene:
+    mesh = dict(target_error=None) | mesh  # a suggestion is a preset or a size
     return scene.model_copy(update={"mesh": scene.mesh.model_copy(update=mesh)})
 
 
-def _coarsest(scene: Scene, limit: int) -> tuple[str, int] | None:
+def _coarsest(scene: Scene, limit: int, curvature: float = 0.0) -> tuple[str, int] | None:
     """A coarser mesh spec within ``limit`` (its description and estimate), or None."""
     tries = []
     for preset in ("default", "preview"):
@@ -642,14 +702,14 @@ def _coarsest(scene: Scene, limit: int) -> tuple[str, int] | None:
                                                        and preset == "preview"):
             tries.append((f"the preset '{preset}'", _with_mesh(scene, preset=preset, size=None)))
     panel = panel_polygon(scene)
-    h = _target_size(scene, panel)
+    h = _target_size(scene, panel, curvature)
     diag = _diagonal(panel)
     for f in (2.0, 4.0, 16.0, 256.0, math.inf):
         size = min(h * f, diag)
         if size > h and math.isfinite(size):
             tries.append((f"mesh.size {size:.3g}", _with_mesh(scene, preset=None, size=size)))
     for text, sc in tries:
-        n = estimate_vertices(sc, limit=limit)
+        n = estimate_vertices(sc, limit=limit, curvature=curvature)
         if n <= limit:
             return text, n
     return None
@@ -677,7 +737,7 @@ def _what_is_large(scene: Scene) -> str:
 
 
 def build_mesh(scene, *, max_vertices: int = 200_000, extra_points=None,
-               extra_segments=None) -> PanelMesh:
+               extra_segments=None, curvature: float = 0.0) -> PanelMesh:
     """Mesh the panel (see the module doc). ``scene``: a :class:`Scene` or a scene dict.
 
     ``extra_points`` (k, 2) and ``extra_segments`` [((x0, y0), (x1, y1)), ...] become mesh
@@ -686,20 +746,21 @@ def build_mesh(scene, *, max_vertices: int = 200_000, extra_points=None,
     Raises :class:`SceneError` at ``("mesh",)`` if :func:`estimate_vertices` exceeds
     ``max_vertices`` (the cheap part before any geometry, the rest before Triangle runs),
     or if Triangle needs more than that anyway (it is capped through its Steiner-point
-    limit).
+    limit). ``curvature``: the largest curvature expected (:func:`size_choice`).
     """
     scene = _as_scene(scene)
-    h = target_size(scene)
+    h, bound = size_choice(scene, panel_polygon(scene), curvature)
     extra = (np.asarray(extra_points if extra_points is not None else [], dtype=float)
              .reshape(-1, 2), list(extra_segments or []))
 
     def refuse(est):
-        return SceneTooLarge(("mesh",), too_many_vertices(scene, est, max_vertices),
+        return SceneTooLarge(("mesh",), too_many_vertices(scene, est, max_vertices,
+                                                          curvature=curvature),
                              what="vertices", count=est, limit=max_vertices)
 
     try:
         est = _estimate_vertices(scene, max_vertices, extra=extra, inp=None,
-                                 cheap_only=True)
+                                 cheap_only=True, curvature=curvature)
     except Exception:
         est = UNCOUNTABLE
     if est > max_vertices:
@@ -709,7 +770,8 @@ def build_mesh(scene, *, max_vertices: int = 200_000, extra_points=None,
         # (a lattice mesh's count is exact only by meshing it: its Triangle run below has
         # the limit as its Steiner cap, which checks it as well)
         try:
-            est = _estimate_vertices(scene, max_vertices, extra=extra, inp=inp)
+            est = _estimate_vertices(scene, max_vertices, extra=extra, inp=inp,
+                                     curvature=curvature)
         except Exception:
             est = UNCOUNTABLE
         if est > max_vertices:
@@ -771,4 +833,5 @@ def build_mesh(scene, *, max_vertices: int = 200_000, extra_points=None,
         regions=faces,
         boundary_edges=boundary,
         size=h,
+        size_bound=bound,
     )

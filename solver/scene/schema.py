@@ -31,7 +31,8 @@ Choices the wire format leaves open (documented here and in docs/wire-format.md)
   equal ``transverse`` and ``fiber`` values: without fibers there is no direction.
 - ``shrinkage`` must be in (-1, 1): a shrinkage of 100 % or more is impossible; negative
   values swell. As an object, ``transverse`` and ``fiber`` default to 0.
-- ``mesh`` takes either ``preset`` or ``size`` (not both; neither means preset "default"),
+- ``mesh`` takes one of ``preset``, ``size`` or ``target_error`` (a fraction in (0, 0.5];
+  neither means preset "default"),
   plus ``pattern`` ("random" | "regular", default "random") and ``seed`` (integer >= 0,
   default 0). See :mod:`solver.geometry.meshing` for what they mean.
 - ``effects`` names the optional effects (gravity, supports, thermal, ground; see
@@ -336,6 +337,11 @@ class MeshSpec(_Model):
     size: Positive | None = Field(default=None, description="target edge length, scene units")
     pattern: Literal["random", "regular"] = "random"
     seed: Annotated[Whole, Field(ge=0)] = 0
+    target_error: Annotated[float, Field(strict=True, gt=0, le=0.5, allow_inf_nan=False)] | None = (
+        Field(default=None, description="the relative curvature error to reach, a fraction "
+              "(0.01 = 1 %): the mesh is chosen from the error model after a coarse solve "
+              "and refined until the Richardson estimate (result.error_estimate) is below "
+              "it; exclusive with preset and size"))
     estimate_error: StrictBool = Field(
         default=False, description="also solve on a mesh twice as coarse and return a "
         "Richardson estimate of the discretization error of the curvature "
@@ -343,11 +349,13 @@ class MeshSpec(_Model):
 
     @model_validator(mode="after")
     def _one_of(self):
-        if self.preset is not None and self.size is not None:
+        given = [k for k in ("preset", "size", "target_error") if getattr(self, k) is not None]
+        if len(given) > 1:
+            names = " and ".join(f"'{k}'" for k in given)
             raise PydanticCustomError(
-                "scene_mesh", "has both 'preset' and 'size'; give only one of them"
+                "scene_mesh", "has {names}; give only one of them", {"names": names}
             )
-        if self.preset is None and self.size is None:
+        if not given:
             self.preset = "default"
         return self
 

@@ -13,6 +13,7 @@ index map built once, so a term never touches sparse matrices itself.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -20,11 +21,18 @@ import numpy as np
 
 @dataclass
 class Evaluation:
-    """Element-wise energy and derivatives of one term at one configuration."""
+    """Element-wise energy and derivatives of one term at one configuration.
+
+    ``projected``, optional: a function of no arguments returning the element Hessians
+    (m, 3k, 3k) with their negative eigenvalues clamped to zero, for a term that knows its
+    elements' eigen-decomposition in closed form; computed only when the solver asks for
+    the projection. None: :meth:`System.projected_hessian` uses ``numpy.linalg.eigh``.
+    """
 
     energy: np.ndarray
     gradient: np.ndarray | None = None
     hessian: np.ndarray | None = None
+    projected: Callable[[], np.ndarray] | None = None
 
 
 class Term:

@@ -53,12 +53,18 @@ class Springs(Term):
         uu = u[:, :, None] * u[:, None, :]
         ratio = np.where(safe, s / np.where(safe, L, 1.0), 0.0)
         K = self.k[:, None, None] * (uu + ratio[:, None, None] * (np.eye(3) - uu))
-        H = np.empty((len(e), 6, 6))
-        H[:, :3, :3] = K
-        H[:, 3:, 3:] = K
-        H[:, :3, 3:] = -K
-        H[:, 3:, :3] = -K
-        return Evaluation(e, g, H)
+
+        def projected():
+            # The 6x6 block [[K, -K], [-K, K]] has eigenvalues 2k (along u), 2 k s / L
+            # (twice, across u) and zero, so clamping its spectrum is clamping these two
+            # coefficients: the same blocks as eigh would give, without a 6x6
+            # eigen-decomposition per spring (the net's projected Hessian, 7.7k springs:
+            # 37 -> 6 ms, scatter included).
+            axial = np.maximum(self.k, 0.0)[:, None, None]
+            across = np.maximum(self.k * ratio, 0.0)[:, None, None]
+            return _blocks(axial * uu + across * (np.eye(3) - uu))
+
+        return Evaluation(e, g, _blocks(K), projected)
 
     def remainder_force(self, X, P):
         """Element forces (m, 2, 3) ``k r J^T`` of the length's nonlinear remainder
@@ -73,3 +79,12 @@ class Springs(Term):
         f = (self.k * np.where(safe, r, 0.0))[:, None] * u
         return np.stack([-f, f], axis=1)
 
+
+def _blocks(K: np.ndarray) -> np.ndarray:
+    """Element Hessians (m, 6, 6) ``[[K, -K], [-K, K]]`` of the 3x3 blocks K (m, 3, 3)."""
+    H = np.empty((K.shape[0], 6, 6))
+    H[:, :3, :3] = K
+    H[:, 3:, 3:] = K
+    H[:, :3, 3:] = -K
+    H[:, 3:, :3] = -K
+    return H

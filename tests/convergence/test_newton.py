@@ -31,7 +31,10 @@ def test_quadratic_convergence_visible_in_history():
     assert r.success, r.message
     res = [h["residual"] for h in r.history]
     # final steps: r_{k+1} <= C r_k^2 (a linear method would give r_{k+1} ~ c r_k)
-    tail = [(a, b) for a, b in zip(res[:-1], res[1:], strict=True) if 1e-7 < a < 1e-2]  # above the round-off floor
+    # both residuals above the round-off floor (the last, 2.7e-12, is that floor: the
+    # same from any path to this equilibrium)
+    tail = [(a, b) for a, b in zip(res[:-1], res[1:], strict=True)
+            if 1e-7 < a < 1e-2 and b > 1e-11]
     assert tail, res
     for a, b in tail[-2:]:
         assert b <= 50 * a**2 + 1e-13, res

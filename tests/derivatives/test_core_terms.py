@@ -131,3 +131,18 @@ def test_membrane_collapsed_deformed():
     X[:, 0] = [0.0, 1.0, 0.4, 0.7]
     X[:, 1:] = rng.normal(size=(4, 2)) * 1e-5
     check_term_derivatives(term, X, h=1e-7)
+
+
+@pytest.mark.parametrize("rest_factor", [0.3, 0.999, 1.0, 2.5])
+def test_springs_closed_form_projection_matches_eigh(rest_factor):
+    """The springs' closed-form PSD projection (``Evaluation.projected``) equals the
+    generic one: the element Hessians' eigenvalues clamped at zero by eigh."""
+    X = random_X(6)
+    term = _springs(X, rest_factor)
+    term.k[0] = 0.0  # a zero stiffness: all of that block's eigenvalues are zero
+    ev = term.evaluate(X)
+    w, V = np.linalg.eigh(ev.hessian)
+    ref = np.einsum("mij,mj,mkj->mik", V, np.maximum(w, 0.0), V)
+    scale = np.max(np.abs(ev.hessian))
+    np.testing.assert_allclose(ev.projected(), ref, rtol=0, atol=1e-12 * scale)
+    assert np.all(np.linalg.eigvalsh(ev.projected()) >= -1e-12 * scale)

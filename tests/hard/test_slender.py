@@ -23,3 +23,13 @@ def test_thin_bilayer_matches_timoshenko_at_preview():
     r = solver.simulate(cases.slender_panel("iso_bilayer_thin", mesh="preview"))
     k = cases.timoshenko_curvature(0.001, 0.001, 0.002, 3000.0, 1000.0)
     assert r.summary.k1 == pytest.approx(k, rel=0.05)
+
+
+def test_coiling_ribbon_is_fast_once_the_mesh_resolves_its_curvature():
+    """The 30 x 10 cm ribbon of 0.15 mm plies, top shrinking 2 % (k L ~ 18): sized by its
+    area the preview mesh had k h = 0.95 and took 737 Newton iterations in 18 load steps;
+    the curvature-bounded preset (k h <= 0.25) takes 7 on a mesh that resolves the coil."""
+    r = solver.simulate(cases.slender_panel("ribbon30_0_90_top2", mesh="preview"))
+    ms = r.diagnostics["mesh_size"]
+    assert ms["bound"] == "curvature" and ms["kh"] <= 0.25
+    assert r.status == "converged" and r.iterations <= 12, r.message

@@ -230,10 +230,11 @@ def real_vertices(scene) -> int:
     """Vertex count of the mesh :func:`solver.simulate` builds for ``scene``."""
     from solver import effects
     from solver.geometry.meshing import build_mesh
+    from solver.mesh_size import expected_curvature
     from solver.scene.checks import parse_scene
     from solver.simulate import _mesh_constraints
 
     sc = parse_scene(scene)
     points, segments = _mesh_constraints(effects.active(sc.effects))
-    return build_mesh(sc, max_vertices=10**7, extra_points=points,
-                      extra_segments=segments).n_vertices
+    return build_mesh(sc, max_vertices=10**7, extra_points=points, extra_segments=segments,
+                      curvature=expected_curvature(sc)).n_vertices

@@ -1243,7 +1243,8 @@ def render_bench(bench, md):
                + ". A mesh size proportional to sqrt(area) alone cannot guarantee this on "
                "strongly curved panels (the rolled ribbon), so the presets also keep the "
                "plies' natural curvature times h at most 0.25 / 0.16 / 0.08 "
-               "(`solver.mesh_size`; the preset table above).", ""]
+               "(`solver.mesh_size`, docs/model.md; `bench/accuracy_vs_time.py` now lists both "
+               "ribbons at each preset).", ""]
     rich = bench.get("richardson")
     if rich:
         ok = [r for r in rich if r["ratio"] is not None and r["case"] != "clt_small_plate"]

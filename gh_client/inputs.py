@@ -46,7 +46,9 @@ Inputs (every length in ``units``; only x and y of a point count):
   (:data:`MATERIAL_PRESETS`: ``"carbon_epoxy"``, ``"glass_epoxy"``, ``"aramid_epoxy"``,
   ``"isotropic_resin"``), a dict of constants, or that dict as JSON text.
 - ``preset``: mesh fineness, one of :data:`MESH_PRESETS` (``"preview"``, ``"default"`` or
-  ``"accurate"``), or a number: the mesh's edge length.
+  ``"accurate"``), a number: the mesh's edge length, or a percentage such as ``"1%"``: the
+  curvature error to reach (``mesh.target_error``: the mesh is refined until the estimate
+  is below it).
 - ``units``: ``"mm"``, ``"cm"`` or ``"m"`` (Rhino's names such as ``"Millimeters"`` too).
   Inches and feet are sent in cm: the lengths are multiplied by :func:`unit_factor`; turn the
   result back with :func:`gh_client.results.scale_result`.
@@ -608,11 +610,21 @@ def _mesh(preset, factor):
         key = preset.strip().lower()
         if key in MESH_PRESETS:
             return {"preset": key}
+        if key.endswith("%"):  # a target error: refine until the estimate is below it
+            try:
+                pct = float(key[:-1])
+            except ValueError:
+                pct = float("nan")
+            if not (_isfinite(pct) and 0 < pct <= 50):
+                raise SceneInputError("Preset", "%r is not a target error; give a percentage "
+                                      "above 0 and at most 50, e.g. '1%%'" % (preset,))
+            return {"target_error": pct / 100.0}
         try:
             size = float(key)
         except ValueError:
-            raise SceneInputError("Preset", "%r is not a mesh preset; use %s, or an edge "
-                                  "length (a number)" % (preset, ", ".join(MESH_PRESETS)))
+            raise SceneInputError("Preset", "%r is not a mesh preset; use %s, an edge "
+                                  "length (a number) or a target error such as '1%%'"
+                                  % (preset, ", ".join(MESH_PRESETS)))
     else:
         size = _number(preset, "the mesh size", "Preset")
     if not (_isfinite(size) and size > 0):

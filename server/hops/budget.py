@@ -23,7 +23,8 @@ __all__ = ["BUDGET_FRACTION", "ERROR_ESTIMATE_COST", "HOPS_TIMEOUT_S", "limits",
 #: How long Hops waits for an answer by default: its "Timeout (sec)" setting
 #: (HopsAppSettings.HTTPTimeout), 100 s unless the user changed it.
 HOPS_TIMEOUT_S = 100.0
-#: Time of a solve with ``mesh.estimate_error`` relative to one without (1.2-1.5x).
+#: Time of a solve with ``mesh.estimate_error`` relative to one without (1.2-1.5x); also
+#: used for ``mesh.target_error`` (a coarse solve before the estimated mesh, about as much).
 ERROR_ESTIMATE_COST = 1.4
 #: Fraction of the timeout a predicted solve may use (the rest: queueing, transfer, Hops).
 BUDGET_FRACTION = 0.8

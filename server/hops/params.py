@@ -63,8 +63,10 @@ INPUTS = [
     _param("Material", "M", f"Material preset ({', '.join(MATERIAL_PRESETS)}) or a JSON "
            "object of constants.", "Text", "System.String", "item",
            default=DEFAULT_MATERIAL),
-    _param("Preset", "P", f"Mesh fineness: {_or_list(MESH_PRESETS)}, or an edge length in "
-           "document units.", "Text", "System.String", "item", default=DEFAULT_PRESET),
+    _param("Preset", "P", f"Mesh fineness: {_or_list(MESH_PRESETS)}, an edge length in "
+           "document units, or a target error such as 1% (the mesh is refined until the "
+           "estimated curvature error is below it; 'Error' shows the estimate).", "Text",
+           "System.String", "item", default=DEFAULT_PRESET),
     _param("Estimate error", "E", "Optional: true also solves on a mesh twice as coarse and "
            "returns the estimated curvature error of this mesh in 'Error' (about 1.2-1.5x the "
            "time).", "Boolean", "System.Boolean", "item", default=False),
@@ -88,7 +90,8 @@ OUTPUTS = [
         ("Residual", "Residual", "Remaining force imbalance, relative (about 1e-8 or less when "
          "converged).", "Number", "System.Double", "item"),
         ("Error", "Error", "Estimated relative error of the curvature from the mesh (0.01 = "
-         "1 %), when 'Estimate error' is true; empty otherwise.", "Number", "System.Double",
+         "1 %), when 'Estimate error' is true or 'Preset' is a target error; empty otherwise.",
+         "Number", "System.Double",
          "item"),
     ]
 ]

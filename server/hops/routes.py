@@ -170,7 +170,8 @@ async def solve_payload(service: SolveService, request: Request, body: bytes,
     warnings = reply.warnings
     limit, budget = limits(service.settings)
     errors, w = size_check(hs.estimate, limit, budget,
-                           cost=ERROR_ESTIMATE_COST if hs.scene.mesh.estimate_error else 1.0)
+                           cost=ERROR_ESTIMATE_COST if (hs.scene.mesh.estimate_error or
+                                                        hs.scene.mesh.target_error) else 1.0)
     warnings += w
     if errors:
         return error_answer(errors, warnings, reply.path)

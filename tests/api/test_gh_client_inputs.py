@@ -338,3 +338,17 @@ def test_presets_match_the_solver():
                                                                      for x in e)]
     assert materials and all(sorted(e) == sorted(MATERIAL_PRESETS) for e in materials), materials
     assert DEFAULT_MATERIAL in MATERIAL_PRESETS and DEFAULT_PRESET in MESH_PRESETS
+
+
+@pytest.mark.parametrize("text,target", [("1%", 0.01), (" 0.5 % ", 0.005), ("50%", 0.5)])
+def test_preset_as_a_target_error(text, target):
+    """'Preset' 1% = mesh.target_error 0.01: the solver refines until its estimate is below."""
+    s = base(preset=text)
+    assert s["mesh"] == {"target_error": pytest.approx(target)}
+    assert parse_scene(s).mesh.target_error == pytest.approx(target)
+
+
+@pytest.mark.parametrize("text", ["0%", "-1%", "60%", "abc%", "%"])
+def test_bad_target_error_names_the_preset_input(text):
+    err = error(preset=text)
+    assert str(err).startswith("Preset") and "target error" in str(err)

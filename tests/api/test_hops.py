@@ -226,6 +226,16 @@ def test_error_estimate(client):
     assert bad["errors"] and "Estimate error" in bad["errors"][0]
 
 
+def test_target_error_preset(client):
+    """'Preset' 2% asks for mesh.target_error 0.02: 'Error' is the estimate of the finest
+    solve, below the target, and the Status says it."""
+    ans = ok(client, request(rect(10, 4), thickness=(0.02,), preset="2%"))
+    (err,) = output(ans, "Error")
+    assert 0 < err <= 0.02
+    (status,) = output(ans, "Status")
+    assert "estimated mesh error" in status
+
+
 def test_solve_routes_and_pointers(client):
     """POST /hops/solve (what Hops derives from .../hops/morph), /solve (root) and
     /hops/morph; pointer as Hops 7 ("morph"), Hops 8 ("hops/morph"), a path or a URL."""

@@ -1445,7 +1445,12 @@ def render_solver_notes(data):
              "Near a pitchfork the Hessian is nearly singular and the energy landscape is "
              "flat, so Newton needs many iterations (critical slowing down); where plain "
              "Newton fails within 60 iterations the solver ramps the eigenstrain in load "
-             "steps (continuation), which then converges.", ""]
+             "steps (continuation)"
+             + (", which then converges." if not bad else
+                f", which converges in all but {len(bad)} run{'s' if len(bad) > 1 else ''} "
+                "(status in the table: the run ends honestly at max_iterations, its best "
+                "iterate reported). Such a panel sits at the pitchfork, where both branches "
+                "and the saddle between them are nearly equal in energy."), ""]
     starts = (st or {}).get("starts")
     if starts:
         lines += ["Start: the default (linear-theory shape, relaxed for the panel's size, "

@@ -64,7 +64,7 @@ class MeshSize:
         What set it: ``mesh.size``, the preset's fraction of sqrt(area), elements across the
         narrowest width, or the curvature bound k h <= ``kh_max``.
     curvature : float
-        The largest natural curvature magnitude of the plies (1 / scene unit).
+        The expected curvature magnitude, :func:`expected_curvature` (1 / scene unit).
     kh_max : float or None
         The bound on curvature x size (None for a given size).
     """

@@ -163,7 +163,8 @@ def simulate(scene, *, progress=None, cancel=None, max_vertices: int | None = No
         over ``max_vertices``.
     """
     if _target_error(scene) is not None:
-        return solve_to_target(scene, simulate, max_vertices=max_vertices, limits=limits,
+        return solve_to_target(scene, simulate, limits=limits,
+                               max_vertices=max_vertices or DEFAULT_MAX_VERTICES,
                                cancel=cancel, progress=progress, initial_guess=initial_guess,
                                linear_solver=linear_solver, continuation=continuation)
     t0 = time.perf_counter()

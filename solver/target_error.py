@@ -25,7 +25,7 @@ import time
 
 from .error_estimate import RICHARDSON_ORDER, richardson
 from .geometry import meshing
-from .mesh_size import estimate_vertices, mesh_size, too_many_vertices
+from .mesh_size import mesh_size
 from .result import ErrorEstimate, Result
 from .scene.checks import parse_scene
 from .scene.limits import SceneTooLarge
@@ -40,8 +40,6 @@ SAFETY = 0.7
 MIN_RATIO = 1.5
 #: solves in all, the coarse one included
 MAX_SOLVES = 5
-#: the vertex limit when the caller gives none (as :func:`solver.simulate`'s)
-DEFAULT_MAX_VERTICES = 200_000
 
 
 def _at_size(sc: Scene, h: float) -> Scene:
@@ -50,21 +48,21 @@ def _at_size(sc: Scene, h: float) -> Scene:
     return sc.model_copy(update=dict(mesh=mesh))
 
 
-def solve_to_target(scene, simulate, *, max_vertices: int | None = None, limits=None,
-                    cancel=None, **kw):
+def solve_to_target(scene, simulate, *, max_vertices: int, limits=None, cancel=None, **kw):
     """Solve ``scene`` (its ``mesh.target_error`` set) on meshes refined until the
     Richardson estimate is below the target (module doc); ``simulate`` runs each solve
-    with ``max_vertices``, ``limits``, ``cancel`` and ``kw``."""
+    with ``max_vertices`` (the vertex limit), ``limits``, ``cancel`` and ``kw``."""
     t0 = time.perf_counter()
     sc = parse_scene(scene, limits=limits)
     assert sc.mesh.target_error is not None  # the caller checked
     e = float(sc.mesh.target_error)
-    limit = max_vertices or DEFAULT_MAX_VERTICES
-    est = estimate_vertices(sc, limit=limit)  # the error model's mesh, as the service checks
+    limit = max_vertices
+    ms = mesh_size(sc)  # the error model's mesh, as the service checks it
+    est = meshing.estimate_vertices(sc, limit=limit, curvature=ms.curvature)
     if est > limit:
-        raise SceneTooLarge(("mesh",), too_many_vertices(sc, est, limit), what="vertices",
-                            count=est, limit=limit)
-    h = 2.0 * mesh_size(sc).size
+        raise SceneTooLarge(("mesh",), meshing.too_many_vertices(
+            sc, est, limit, curvature=ms.curvature), what="vertices", count=est, limit=limit)
+    h = 2.0 * ms.size
     rows: list[dict] = []
     results: list[Result] = []
     reason = None
@@ -74,7 +72,7 @@ def solve_to_target(scene, simulate, *, max_vertices: int | None = None, limits=
         n = meshing.estimate_vertices(sc_h, limit=limit)
         if results and n > limit:
             return None
-        r = simulate(sc_h, max_vertices=max_vertices, limits=limits, cancel=cancel, **kw)
+        r = simulate(sc_h, max_vertices=limit, limits=limits, cancel=cancel, **kw)
         results.append(r)
         rows.append(dict(size=h, vertices=int(r.diagnostics["vertices"]), status=r.status,
                          iterations=r.iterations, k1=r.summary.k1, k2=r.summary.k2,

@@ -28,8 +28,8 @@ Mesh size (``scene.mesh``), in scene units:
   For a square panel: ``preview`` (1/12) ~ 220 vertices, ``default`` (1/24) ~ 770,
   ``accurate`` (1/48) ~ 2900. A curved panel's mesh is finer where the area alone would
   miss the preset's accuracy: the curvature error is about :data:`ERROR_COEFF` (k h)^2, so
-  h also keeps k h at most :data:`KH_BOUND` of the preset, k the largest curvature the plies
-  want (the caller computes it: :func:`solver.mesh_size.expected_curvature`).
+  h also keeps k h at most :data:`KH_BOUND` of the preset, k the curvature the plies are
+  expected to take (the caller computes it: :func:`solver.mesh_size.expected_curvature`).
 - ``{"target_error": e}``: the size the error model gives for e (k h at most
   sqrt(e / ERROR_COEFF)), at least the preview's resolution; ``simulate`` then refines it
   until the Richardson estimate is below e.
@@ -144,7 +144,6 @@ class PanelMesh:
     regions: list  # shapely Polygons: faces of the arrangement (index = region id)
     boundary_edges: np.ndarray  # (b, 2) int, on the outline or hole boundaries, panel on the left
     size: float = math.nan  # the target edge length h it was built for
-    size_bound: str = "given"  # what set h: "given", "area", "width" or "curvature"
 
     @property
     def n_vertices(self) -> int:
@@ -201,8 +200,8 @@ def size_choice(scene: Scene, panel: Polygon, curvature: float = 0.0) -> tuple[f
     ``"given"`` (``mesh.size``), ``"area"`` (the preset's fraction of sqrt(area)),
     ``"width"`` (elements across the narrowest width) or ``"curvature"`` (k h bound).
 
-    ``curvature`` is the largest curvature magnitude expected (1 / scene unit; 0 for
-    none): presets and ``mesh.target_error`` keep ``curvature * h`` at most
+    ``curvature`` is the curvature magnitude expected (1 / scene unit; 0 for none;
+    :func:`solver.mesh_size.expected_curvature`): presets and ``mesh.target_error`` keep ``curvature * h`` at most
     :func:`kh_bound`, stepping h down a ladder of factors 2^(-1/4) from the area/width
     size, so that scenes whose curvature differs a little (a slider drag) share a mesh.
     """
@@ -679,14 +678,11 @@ def too_many_vertices(scene, est: int, limit: int, *, sync: bool = False,
     why = ""
     h, bound = size_choice(scene, panel_polygon(scene), curvature)
     if bound == "curvature":
-        why = (f" (the mesh size {h:.3g} keeps {_kh_text(scene.mesh)} with the expected "
+        why = (f" (the mesh size {h:.3g} keeps curvature x size <= "
+               f"{kh_bound(scene.mesh):.3g} with the expected "
                f"curvature {curvature:.3g} per {scene.units}: a strongly curved panel needs "
                "a fine mesh for that accuracy)")
     return f"{head}{why}; choose a coarser mesh: {spec} gives about {n:,} vertices."
-
-
-def _kh_text(mesh) -> str:
-    return f"curvature x size <= {kh_bound(mesh):.3g}"
 
 
 def _with_mesh(scene: Scene, **mesh) -> Scene:
@@ -749,7 +745,7 @@ def build_mesh(scene, *, max_vertices: int = 200_000, extra_points=None,
     limit). ``curvature``: the largest curvature expected (:func:`size_choice`).
     """
     scene = _as_scene(scene)
-    h, bound = size_choice(scene, panel_polygon(scene), curvature)
+    h = _target_size(scene, panel_polygon(scene), curvature)
     extra = (np.asarray(extra_points if extra_points is not None else [], dtype=float)
              .reshape(-1, 2), list(extra_segments or []))
 
@@ -833,5 +829,4 @@ def build_mesh(scene, *, max_vertices: int = 200_000, extra_points=None,
         regions=faces,
         boundary_edges=boundary,
         size=h,
-        size_bound=bound,
     )

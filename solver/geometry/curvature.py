@@ -42,6 +42,8 @@ to a common size with zero weights and solved as stacked small normal equations.
 
 from __future__ import annotations
 
+import hashlib
+from collections import OrderedDict
 from dataclasses import dataclass
 
 import numpy as np
@@ -52,6 +54,12 @@ __all__ = ["CurvatureField", "principal_curvatures"]
 _MIN_POINTS = 16  # fewer 2-ring points than this: use the 3-ring
 _DET_MIN = {9: 1e-14, 5: 1e-10}  # scaled normal-matrix determinant below: rank-deficient
 _CHUNK_SLOTS = 1 << 18  # padded neighbor slots per batched solve (bounds memory)
+#: recent meshes' neighbourhoods (:class:`_Topology`) by their faces: a re-solve of the
+#: same mesh (a slider drag) skips building them, ~3 ms at preview. Bounded: the
+#: _TOPOLOGY_CACHE_SIZE last meshes of at most _TOPOLOGY_CACHE_MAX_VERTICES vertices.
+_TOPOLOGY_CACHE: OrderedDict = OrderedDict()
+_TOPOLOGY_CACHE_SIZE = 4
+_TOPOLOGY_CACHE_MAX_VERTICES = 100_000
 
 
 @dataclass
@@ -122,7 +130,8 @@ def principal_curvatures(*, vertices, faces, normals=None) -> CurvatureField:
     if not np.all(np.isfinite(X)):
         raise ValueError("vertices must be finite")
 
-    adj = _adjacency(F, n)
+    top = _topology(F, n)
+    adj = top.adj
     if normals is None:
         N0 = np.zeros((n, 3))
         fn = np.cross(X[F[:, 1]] - X[F[:, 0]], X[F[:, 2]] - X[F[:, 0]])
@@ -135,25 +144,14 @@ def principal_curvatures(*, vertices, faces, normals=None) -> CurvatureField:
         N0[~np.isfinite(N0)] = 0.0
     N0 = _fix_normals(N0, adj)
 
-    nbr_csr = _neighborhoods(adj, n)
     k1 = np.zeros(n)
     k2 = np.zeros(n)
     D1 = np.zeros((n, 3))
     Nout = N0.copy()
     ok = np.zeros(n, dtype=bool)
-
-    counts = np.diff(nbr_csr.indptr)
-    order = np.argsort(counts, kind="stable")  # similar sizes share a chunk: less padding
-    order = order[counts[order] > 0]
-    s = 0
-    while s < order.size:  # chunks of at most _CHUNK_SLOTS padded neighbor slots
-        e = min(order.size, s + _CHUNK_SLOTS // 16)
-        K = int(counts[order[e - 1]])
-        if (e - s) * K > _CHUNK_SLOTS:
-            e = s + max(1, _CHUNK_SLOTS // K)
-        idx = order[s:e]
-        s = e
-        r = _fit_chunk(X, N0, nbr_csr, idx)
+    for chunk in top.chunks:
+        idx = chunk[0]
+        r = _fit_chunk(X, N0, *chunk)
         k1[idx], k2[idx], D1[idx], Nout[idx], ok[idx] = r
 
     if not ok.all():
@@ -230,14 +228,71 @@ def _sym2_eig(s11, s12, s22):
     return m + r, m - r, 0.5 * np.arctan2(2.0 * s12, s11 - s22)
 
 
-def _fit_chunk(X, N0, nbr_csr, idx):
-    """Jet fit for the vertices ``idx``: returns k1, k2, dir1, normal, ok."""
+@dataclass(frozen=True)
+class _Topology:
+    """What the fit needs of a mesh's connectivity alone (arrays read-only).
+
+    Attributes
+    ----------
+    adj : vertex adjacency (:func:`_adjacency`).
+    chunks : per batched fit, ``(idx, counts, mask, nbr)``: its vertices (c,), their
+        neighbour counts (c,), the valid slots (c, K) and the padded neighbours (c, K)
+        (the vertex itself in padded slots).
+    """
+
+    adj: sp.csr_matrix
+    chunks: tuple
+
+
+def _topology(F: np.ndarray, n: int) -> _Topology:
+    """The :class:`_Topology` of faces ``F`` (m, 3) int64 over ``n`` vertices, cached."""
+    key = None
+    if n <= _TOPOLOGY_CACHE_MAX_VERTICES:
+        h = hashlib.blake2b(np.ascontiguousarray(F).tobytes(), digest_size=16)
+        key = (n, F.shape, h.hexdigest())
+        top = _TOPOLOGY_CACHE.get(key)
+        if top is not None:
+            _TOPOLOGY_CACHE.move_to_end(key)
+            return top
+    adj = _adjacency(F, n)
+    nbr_csr = _neighborhoods(adj, n)
+    counts = np.diff(nbr_csr.indptr)
+    order = np.argsort(counts, kind="stable")  # similar sizes share a chunk: less padding
+    order = order[counts[order] > 0]
+    chunks = []
+    s = 0
+    while s < order.size:  # chunks of at most _CHUNK_SLOTS padded neighbor slots
+        e = min(order.size, s + _CHUNK_SLOTS // 16)
+        K = int(counts[order[e - 1]])
+        if (e - s) * K > _CHUNK_SLOTS:
+            e = s + max(1, _CHUNK_SLOTS // K)
+        chunks.append(_chunk(nbr_csr, order[s:e]))
+        s = e
+    for a in (adj.data, adj.indices, adj.indptr, *(a for c in chunks for a in c)):
+        a.setflags(write=False)
+    top = _Topology(adj, tuple(chunks))
+    if key is not None:
+        _TOPOLOGY_CACHE[key] = top
+        while len(_TOPOLOGY_CACHE) > _TOPOLOGY_CACHE_SIZE:
+            _TOPOLOGY_CACHE.popitem(last=False)
+    return top
+
+
+def _chunk(nbr_csr, idx):
+    """``(idx, counts, mask, nbr)`` of the vertices ``idx`` (see :class:`_Topology`)."""
     counts = np.diff(nbr_csr.indptr)[idx]
     K = int(counts.max())
     slot = np.arange(K)
     mask = slot[None, :] < counts[:, None]
     pos = np.minimum(nbr_csr.indptr[idx][:, None] + slot[None, :], nbr_csr.indices.size - 1)
     nbr = np.where(mask, nbr_csr.indices[pos], idx[:, None])
+    return idx, counts, mask, nbr
+
+
+def _fit_chunk(X, N0, idx, counts, mask, nbr):
+    """Jet fit for the vertices ``idx`` (their neighbourhoods as :func:`_chunk` gives
+    them): returns k1, k2, dir1, normal, ok."""
+    K = nbr.shape[1]
     P = X[nbr] - X[idx][:, None, :]  # (c, K, 3), zero in padded slots
 
     Nv = N0[idx]

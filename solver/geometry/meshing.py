@@ -52,8 +52,11 @@ The same scene always gives the same mesh (Triangle and shapely are deterministi
 
 from __future__ import annotations
 
+import hashlib
+import json
 import math
-from dataclasses import dataclass
+from collections import OrderedDict
+from dataclasses import dataclass, replace
 
 import numpy as np
 import shapely
@@ -746,6 +749,56 @@ def build_mesh(scene, *, max_vertices: int = 200_000, extra_points=None,
     """
     scene = _as_scene(scene)
     h = _target_size(scene, panel_polygon(scene), curvature)
+    key = _mesh_key(scene, h, max_vertices, extra_points, extra_segments)
+    mesh = _MESH_CACHE.get(key)
+    if mesh is None:
+        mesh = _build_mesh(scene, h, max_vertices, extra_points, extra_segments, curvature)
+        for a in (mesh.vertices, mesh.faces, mesh.face_region, mesh.boundary_edges):
+            a.setflags(write=False)  # shared by every later solve of this mesh
+        if mesh.n_faces <= _MESH_CACHE_MAX_FACES:
+            _MESH_CACHE[key] = mesh
+            while len(_MESH_CACHE) > _MESH_CACHE_SIZE:
+                _MESH_CACHE.popitem(last=False)
+    else:
+        _MESH_CACHE.move_to_end(key)
+    return replace(mesh, regions=list(mesh.regions))
+
+
+#: recent meshes by :func:`_mesh_key`: a re-solve of the same panel (a slider drag over
+#: angles, thicknesses or shrinkages, warm or cold) gets its mesh without meshing again
+#: (~3.5 ms of a preview solve of setup 1). Bounded: _MESH_CACHE_SIZE meshes of at most
+#: _MESH_CACHE_MAX_FACES faces each (~10 MB at most); their arrays are read-only.
+_MESH_CACHE: OrderedDict = OrderedDict()
+_MESH_CACHE_SIZE = 8
+_MESH_CACHE_MAX_FACES = 50_000
+
+
+def _mesh_key(scene: Scene, h: float, max_vertices: int, extra_points, extra_segments) -> str:
+    """A digest of everything :func:`build_mesh` reads: the scene's units, surface and mesh
+    spec, each ply's region borders (its fibers' kind, cutters, pixel angles as given),
+    the supports, the size h, the vertex limit and the extra points and segments. The ply
+    thicknesses, materials, shrinkages and uniform or region angles, the other effects
+    and the solver settings are left out: the mesh does not depend on them (the expected
+    curvature only through h)."""
+    full = scene.model_dump(mode="json")
+    data = {k: full[k] for k in ("units", "surface", "mesh")}
+    data["plies"] = [{k: v for k, v in p["fibers"].items() if k in ("kind", "cutters")}
+                     | ({"angles": p["fibers"]["angles"]} if p["fibers"]["kind"] == "pixels"
+                        else {})
+                     for p in full["plies"]]
+    data["supports"] = full["effects"].get("supports")
+    data["h"], data["max_vertices"] = float(h).hex(), int(max_vertices)
+    pts = np.asarray(extra_points if extra_points is not None else [], dtype=float)
+    data["points"] = [float(v).hex() for v in pts.ravel()]
+    data["segments"] = [[[float(c).hex() for c in q] for q in seg]
+                        for seg in (extra_segments or [])]
+    text = json.dumps(data, sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def _build_mesh(scene: Scene, h: float, max_vertices: int, extra_points, extra_segments,
+                curvature: float) -> PanelMesh:
+    """:func:`build_mesh` without the cache."""
     extra = (np.asarray(extra_points if extra_points is not None else [], dtype=float)
              .reshape(-1, 2), list(extra_segments or []))
 

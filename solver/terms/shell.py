@@ -15,6 +15,7 @@ A (J^T psi'' J + sum_v psi'_v d^2 s_v) with J = ds/dx.
 from __future__ import annotations
 
 import threading
+from collections import OrderedDict
 
 import numpy as np
 
@@ -24,6 +25,40 @@ from .midedge import NDOF, MidedgeKinematics, MidedgeState
 
 #: elements evaluated together in one vectorized block
 _CHUNK = 512
+
+#: chunk buffers (MidedgeState) by chunk length, shared by every Shell. A re-solve builds
+#: a new Shell (a new model), and allocating a chunk's derivative buffers afresh costs
+#: page faults about as large as the arithmetic (2.7 against 1.0 ms for the Jacobian at
+#: preview, measured). A state holds no result past its call (a buffer of scratch values;
+#: its zero pattern and constant rows are the same for every Shell), so one set serves
+#: all shells, one caller at a time (_POOL_LOCK; a concurrent caller gets buffers of its
+#: own). Bounded: the _POOL_SIZE chunk lengths used last, each at most _CHUNK elements
+#: (~3.5 MB).
+_POOL: OrderedDict[int, MidedgeState] = OrderedDict()
+_POOL_LOCK = threading.Lock()
+_POOL_SIZE = 4
+
+
+def _state(states: dict, k: int) -> MidedgeState:
+    """The buffers of a k-element chunk from ``states``, made if missing."""
+    state = states.get(k)
+    if state is None:
+        state = states[k] = MidedgeState(k)
+    elif isinstance(states, OrderedDict):
+        states.move_to_end(k)
+    return state
+
+
+def _with_states(fn):
+    """``fn(states)`` with the shared buffers if they are free, else with fresh ones."""
+    if not _POOL_LOCK.acquire(blocking=False):
+        return fn({})
+    try:
+        return fn(_POOL)
+    finally:
+        while len(_POOL) > _POOL_SIZE:
+            _POOL.popitem(last=False)
+        _POOL_LOCK.release()
 
 
 class Shell(Term):
@@ -67,8 +102,6 @@ class Shell(Term):
             material = QuadraticLaminate(C, s_star, frustration, n_elements=m)
         self.material = material
         self.load = 1.0
-        self._states: dict[int, MidedgeState] = {}  # reused chunk buffers, by chunk length
-        self._lock = threading.Lock()
         if name:
             self.name = name
 
@@ -124,14 +157,8 @@ class Shell(Term):
         return self.kinematics.measures(x, order)
 
     def evaluate(self, X, order=2):
-        # Buffers of the chunks are kept across calls (MidedgeState); a concurrent call
-        # on the same term from another thread gets buffers of its own.
-        if self._lock.acquire(blocking=False):
-            try:
-                return self._evaluate(X, order, self._states)
-            finally:
-                self._lock.release()
-        return self._evaluate(X, order, {})
+        # the chunks' buffers are kept across calls and shells (_POOL)
+        return _with_states(lambda states: self._evaluate(X, order, states))
 
     def _evaluate(self, X, order, states):
         m = self.elements.shape[0]
@@ -141,10 +168,7 @@ class Shell(Term):
         H = np.empty((m, NDOF, NDOF)) if order >= 2 else np.empty((0, NDOF, NDOF))
         for start in range(0, m, _CHUNK):
             sl = slice(start, min(start + _CHUNK, m))
-            k = sl.stop - sl.start
-            state = states.get(k)
-            if state is None:
-                state = states[k] = MidedgeState(k)
+            state = _state(states, sl.stop - sl.start)
             s, J, state = self.kinematics.measures(X[self.elements[sl]], order, rows=sl,
                                                    state=state)
             psi, S, D = self.material.evaluate(s, order, rows=sl)
@@ -171,14 +195,20 @@ class Shell(Term):
         remainder is mostly membrane strain: a step that turns part of the panel by an
         angle theta, linearized in the positions, stretches it by about theta^2 / 2.
         """
+        return _with_states(lambda states: self._remainder_force(X, P, states))
+
+    def _remainder_force(self, X, P, states):
         m = self.elements.shape[0]
         A = self.kinematics.area
         out = np.empty((m, NDOF))
         for start in range(0, m, _CHUNK):
             sl = slice(start, min(start + _CHUNK, m))
             xe, pe = X[self.elements[sl]], P[self.elements[sl]]
-            s0, J, _ = self.kinematics.measures(xe, 1, rows=sl)
-            s1 = self.kinematics.measures(xe + pe, 0, rows=sl)[0]
+            state = _state(states, sl.stop - sl.start)
+            s0, J, _ = self.kinematics.measures(xe, 1, rows=sl, state=state)
+            # the order-0 call below rewrites the state's measures but not J (MidedgeState)
+            s0 = s0.copy()
+            s1 = self.kinematics.measures(xe + pe, 0, rows=sl, state=state)[0]
             r = s1 - s0 - np.einsum("mvd,md->mv", J, pe.reshape(len(pe), NDOF))
             D = self.material.evaluate(s0, 2, rows=sl)[2]
             w = A[sl, None] * np.einsum("mij,mj->mi", D, r)

@@ -4,6 +4,13 @@ Models, in the order :func:`model_hessians` yields them:
 
 1. The exact Hessian (``"none"``). Where it is positive definite its step gives
    quadratic convergence near a minimum.
+   Where it is not, but only just (a soft mode near a bifurcation: the +-45 strip at
+   its twist/coil pitchfork has a lowest eigenvalue of -6e-9 of the mean diagonal), the
+   exact Hessian plus a tiny shift (``"none+shift(mu)"``, ``mu`` = ``exact_shift`` times
+   the mean |diagonal|, one try per iterate; the caller moves ``exact_shift`` between
+   :data:`EXACT_SHIFT_MIN` and :data:`EXACT_SHIFT_MAX`). It keeps the true curvature of
+   every other direction, which the projection loses: the projection's steps crawl
+   along the soft mode (the strip: 640 iterations and no convergence, against 24).
 2. Its element-wise positive semidefinite projection (``"psd"``): every element Hessian
    with its negative eigenvalues clamped to zero. Convex, but no longer the true model
    where elements are compressed, so convergence is only linear there.
@@ -26,9 +33,14 @@ import scipy.sparse as sp
 from .constraints import constrain
 from .system import Assembly, System
 
+#: range of the exact Hessian's shift, relative to its mean |diagonal| (module docstring)
+EXACT_SHIFT_MIN = 1e-8
+EXACT_SHIFT_MAX = 1e-6
+
 
 def model_hessians(system: System, asm: Assembly, held: np.ndarray, mu_last: float,
-                   exact: bool = True) -> Iterator[tuple[str, float, sp.csr_matrix]]:
+                   exact: bool = True, exact_shift: float = 0.0
+                   ) -> Iterator[tuple[str, float, sp.csr_matrix]]:
     """Yield the model Hessians at one iterate, from the exact one to ever larger shifts.
 
     Lazy: the projection is only computed when the exact Hessian has been rejected, and
@@ -45,18 +57,26 @@ def model_hessians(system: System, asm: Assembly, held: np.ndarray, mu_last: flo
         Shift of the last accepted shifted step (0 if none yet).
     exact : bool
         Start with the exact Hessian; False starts with the projection.
+    exact_shift : float
+        Shift of the exact Hessian's second model, relative to its mean |diagonal|; 0
+        skips that model.
 
     Yields
     ------
     regularization : str
-        ``"none"``, ``"psd"`` or ``"psd+shift(mu)"``, as recorded in the history.
+        ``"none"``, ``"none+shift(mu)"``, ``"psd"`` or ``"psd+shift(mu)"``, as recorded
+        in the history.
     mu : float
-        Diagonal shift of this model (0 for the first two).
+        Diagonal shift of this model (0 for the exact Hessian and the plain projection).
     H : csr_matrix, shape (3n, 3n)
         The model, with held DOFs decoupled.
     """
     if exact:
-        yield "none", 0.0, constrain(system, asm.hessian, held)
+        Hx = constrain(system, asm.hessian, held)
+        yield "none", 0.0, Hx
+        if exact_shift > 0:
+            mu = exact_shift * (float(np.mean(np.abs(Hx.diagonal()))) or 1.0)
+            yield f"none+shift({mu:.3g})", mu, shifted(system, Hx, mu)
     Hp = constrain(system, system.projected_hessian(asm), held)
     dscale = float(np.mean(np.abs(Hp.diagonal()))) or 1.0
     yield "psd", 0.0, Hp

@@ -41,7 +41,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .constraints import constrain, held_dofs, rigid_vertices
-from .direction import descent_direction, model_hessians, shifted
+from .direction import EXACT_SHIFT_MAX, EXACT_SHIFT_MIN, descent_direction, model_hessians, shifted
 from .linalg import Factorizer, NotPositiveDefinite
 from .linesearch import backtrack_curve
 from .stability import escape_saddle, is_positive_definite
@@ -281,6 +281,7 @@ class _Run:
     timing: dict  # wall seconds per phase, see MinimizeResult.timing
     F: float = 1.0  # force scale of the residual
     damp: float = 0.0  # shift of the last damped retry that won (see _damped)
+    exact_shift: float = EXACT_SHIFT_MIN  # the exact Hessian's next shift (_next_exact_shift)
     corrected: int = 0  # steps taken along the second-order corrected curve
 
     def assemble(self, x: np.ndarray) -> Assembly:
@@ -467,7 +468,7 @@ def _newton_step(run: _Run, x: np.ndarray, asm: Assembly, g: np.ndarray, flat_ok
         None when none of ``MAX_MODELS`` models gave an accepted step.
     """
     held = run.held(x)
-    models = model_hessians(run.system, asm, held, mu_last, exact)
+    models = model_hessians(run.system, asm, held, mu_last, exact, run.exact_shift)
     for _ in range(MAX_MODELS):
         t0 = time.perf_counter()
         reg, mu, H = next(models)  # building a model (the projection) counts as factoring
@@ -478,8 +479,23 @@ def _newton_step(run: _Run, x: np.ndarray, asm: Assembly, g: np.ndarray, flat_ok
         if found[0] <= DAMP_CUT and not mu:  # a shifted model's own ladder does this
             found, reg = _damped(run, x, asm, g, held, H, flat_ok, prev_step, found, reg)
         run.corrected += found[2]
-        return _Step(found[1], found[0], reg, mu)
+        run.exact_shift = _next_exact_shift(run.exact_shift, reg)
+        # the exact Hessian's shift is not the projection's: mu_last keeps the latter's
+        return _Step(found[1], found[0], reg, 0.0 if reg.startswith("none") else mu)
     return None
+
+
+def _next_exact_shift(level: float, reg: str) -> float:
+    """The exact Hessian's shift (relative to its mean |diagonal|) for the next iterate,
+    after a step of model ``reg`` with the shift ``level`` on offer: back to the least
+    after the exact Hessian's own step, a tenth after the shifted one's (it was enough),
+    tenfold after another model's (it was not), within [EXACT_SHIFT_MIN, EXACT_SHIFT_MAX].
+    One factorization more per iterate at most, where the exact Hessian is indefinite."""
+    if reg.startswith("none+shift"):
+        return max(EXACT_SHIFT_MIN, 0.1 * level)
+    if reg.startswith("none"):
+        return EXACT_SHIFT_MIN
+    return min(10.0 * level, EXACT_SHIFT_MAX)
 
 
 def _model_step(run: _Run, x: np.ndarray, asm: Assembly, g: np.ndarray, held: np.ndarray,

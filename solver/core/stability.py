@@ -18,6 +18,7 @@ from .system import System
 
 SEMIDEFINITE_RTOL = 1e-9  # eigenvalues above -SEMIDEFINITE_RTOL * max|diag| count as zero
 ESCAPE_SPAN = 1e-2  # first escape step: this fraction of the bounding-box diagonal
+SMALL_SHIFT = 1e-6  # first shift of the eigen-solver, times max|diag| (lowest_eigenpair)
 
 
 def is_positive_definite(fac: Factorizer, H: sp.spmatrix) -> bool:
@@ -30,7 +31,8 @@ def is_positive_definite(fac: Factorizer, H: sp.spmatrix) -> bool:
 
 
 def lowest_eigenpair(H: sp.spmatrix) -> tuple[float, np.ndarray, float] | None:
-    """Most negative eigenvalue and its eigenvector, deterministically.
+    """Most negative eigenvalue and its eigenvector, deterministically (near a
+    bifurcation, a negative one of the three nearest zero; see the comment below).
 
     Parameters
     ----------
@@ -47,16 +49,38 @@ def lowest_eigenpair(H: sp.spmatrix) -> tuple[float, np.ndarray, float] | None:
     d = np.abs(H.diagonal())
     scale = float(np.max(d)) if d.size else 1.0
     v0 = np.cos(np.arange(N) * 0.7)  # fixed start vector: the same eigenvector every run
+    # Shift-invert about -scale finds the eigenvalue nearest -scale: the lowest one unless
+    # the spectrum reaches below -scale. Near a bifurcation the lowest eigenvalues are ~1e-9
+    # of scale and, seen from -scale, clustered: ARPACK did not converge in 5000 iterations
+    # (300 s) on the +-45 strip at its pitchfork. So first the three nearest a small
+    # negative shift, where they are far apart (1 s there); a negative one among them is
+    # the lowest unless the spectrum reaches farther below than the third lies above.
+    near = _eigsh(H, k=min(3, N - 1), sigma=-SMALL_SHIFT * scale, v0=v0, maxiter=1000)
+    if near is not None and near[0][0] < 0 and near[0][-1] > -near[0][0]:
+        return float(near[0][0]), near[1][:, 0], scale
+    far = _eigsh(H, k=1, sigma=-scale, v0=v0, maxiter=5000)
+    if far is None:
+        far = near if near is not None else _eigsh(H, k=1, sigma=None, v0=v0, maxiter=20000)
+    if far is None:
+        return None
+    return float(far[0][0]), far[1][:, 0], scale
+
+
+def _eigsh(H, *, k, sigma, v0, maxiter):
+    """``eigsh`` eigenvalues (ascending) and vectors nearest ``sigma`` (the lowest for
+    None), or None if ARPACK fails."""
+    if k < 1:
+        return None
     try:
-        # shift-invert about -scale finds the eigenvalue nearest -scale: the lowest one
-        # unless the spectrum reaches below -scale
-        w, V = spla.eigsh(H, k=1, sigma=-scale, which="LM", v0=v0, tol=1e-8, maxiter=5000)
+        if sigma is None:
+            w, V = spla.eigsh(H, k=k, which="SA", v0=v0, tol=1e-8, maxiter=maxiter)
+        else:
+            w, V = spla.eigsh(H, k=k, sigma=sigma, which="LM", v0=v0, tol=1e-8,
+                              maxiter=maxiter)
     except Exception:
-        try:
-            w, V = spla.eigsh(H, k=1, which="SA", v0=v0, tol=1e-8, maxiter=20000)
-        except Exception:
-            return None
-    return float(w[0]), V[:, 0], scale
+        return None
+    order = np.argsort(w)
+    return w[order], V[:, order]
 
 
 def escape_saddle(system: System, x: np.ndarray, E0: float, Hc: sp.spmatrix, held: np.ndarray

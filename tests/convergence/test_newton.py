@@ -199,3 +199,30 @@ def test_fun_is_the_final_energy():
     for r in (minimize(s, P), minimize(s, P, max_iter=2), minimize(s, P, check_stability=False)):
         assert r.fun == r.energy
         assert r.fun == pytest.approx(s.energy(r.x), rel=1e-12)
+
+
+def test_lowest_eigenpair_near_a_bifurcation_is_found_quickly():
+    """A spectrum whose lowest eigenvalues are ~1e-9 of the largest (a soft mode at a
+    pitchfork): seen from the shift -max|diag| they are clustered and ARPACK crawled for
+    minutes on the +-45 strip; the small shift finds the negative one."""
+    from solver.core.stability import lowest_eigenpair
+
+    rng = np.random.default_rng(3)
+    n = 600
+    w = np.concatenate([[-2e-9, 5e-9, 3e-8], np.geomspace(1e-6, 1.0, n - 3)]) * 3e5
+    Q, _ = np.linalg.qr(rng.normal(size=(n, n)))
+    H = sp.csr_matrix((Q * w) @ Q.T)
+    lam, v, scale = lowest_eigenpair(H)
+    assert scale == pytest.approx(np.max(np.abs(H.diagonal())))
+    assert lam == pytest.approx(w[0], rel=1e-6)
+    assert abs(v @ Q[:, 0]) == pytest.approx(1.0, abs=1e-6)
+
+
+def test_lowest_eigenpair_of_a_strongly_indefinite_matrix_is_the_lowest():
+    """Far below zero the small shift's three nearest are not the lowest: -max|diag| is."""
+    from solver.core.stability import lowest_eigenpair
+
+    w = np.concatenate([[-5.0, -1e-3], np.linspace(1e-4, 1e-3, 5), np.linspace(1.0, 10.0, 93)])
+    lam, v, _ = lowest_eigenpair(sp.diags(w).tocsr())
+    assert lam == pytest.approx(-5.0, rel=1e-9)
+    assert abs(v[0]) == pytest.approx(1.0, abs=1e-9)

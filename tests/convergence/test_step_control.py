@@ -2,6 +2,7 @@
 model, and the damped retry of cut steps (iteration counts are deterministic)."""
 
 import numpy as np
+import pytest
 
 from solver import System, minimize
 from solver.cases import hanging_net
@@ -69,3 +70,19 @@ def test_step_controls_off_give_the_plain_iteration(monkeypatch):
     assert not any("damped" in h["regularization"] for h in plain.history)
     assert max(h["step"] for h in plain.history) <= 1.0
     np.testing.assert_allclose(r.x, plain.x, atol=1e-6)
+
+
+def test_exact_shift_level_follows_the_models_and_stays_in_range():
+    """The exact Hessian's shift: a tenth after its shifted step won, tenfold after the
+    projection's, back to the least after the exact step; never outside its range."""
+    from solver.core.direction import EXACT_SHIFT_MAX, EXACT_SHIFT_MIN
+
+    lvl = EXACT_SHIFT_MIN
+    for _ in range(5):
+        lvl = newton._next_exact_shift(lvl, "psd")
+    assert lvl == EXACT_SHIFT_MAX
+    assert newton._next_exact_shift(lvl, "none+shift(0.1)") == pytest.approx(0.1 * lvl)
+    assert newton._next_exact_shift(EXACT_SHIFT_MIN, "none+shift(0.1)") == EXACT_SHIFT_MIN
+    assert newton._next_exact_shift(lvl, "none") == EXACT_SHIFT_MIN
+    assert newton._next_exact_shift(lvl, "none+damped(1)") == EXACT_SHIFT_MIN
+    assert newton._next_exact_shift(lvl, "psd+shift(3)") == EXACT_SHIFT_MAX

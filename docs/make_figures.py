@@ -1464,8 +1464,9 @@ def render_solver_notes(data):
                           for r in starts]), "",
                   "The flat start is no remedy: from the flat panel Newton has to find the "
                   "bending direction itself, and on the wide strip it wanders between the "
-                  "coiled branches (two mirror-image helices) until the iterations run out. "
-                  "This script uses the default start everywhere.", ""]
+                  "coiled branches (two mirror-image helices, k1 and k2 swapped: either is "
+                  "the coil) for many iterations, with load steps. This script uses the "
+                  "default start everywhere.", ""]
     return lines
 
 

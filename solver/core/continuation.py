@@ -69,7 +69,9 @@ def solve(system, X0, *, set_load, tol, max_iter, callback=None, force_scale=Non
             lam, X = target, r.x
             inc = min(1.5 * inc, 1.0)
         else:
-            inc *= 0.5
+            # half the increment that failed (not of inc: a target clamped to 1 would be
+            # retried unchanged, and a deterministic solve fails the same way again)
+            inc = 0.5 * (target - lam)
             if inc < 1.0 / 1024:
                 break
     set_load(1.0)

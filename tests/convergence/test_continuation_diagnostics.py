@@ -107,3 +107,33 @@ def test_simulate_reports_the_whole_solve():
     assert _count(r.message) == r.iterations == len(r.history) - 1
     st = d["solver_timing"]
     assert 0.9 * r.timing.solve_s <= st["total_s"] <= r.timing.solve_s
+
+
+def test_a_failed_load_step_is_never_retried_unchanged(monkeypatch):
+    """Newton is deterministic: a load step that failed fails again at the same load. A
+    step whose target was clamped to the full load is retried at half its increment, not
+    at 1.0 again (the +-45 strip once repeated one failed 50-iteration step three times)."""
+    from solver.core import continuation
+    from solver.core.newton import MinimizeResult
+
+    load = {"lam": 1.0}
+    tried = []
+
+    def fake_minimize(system, X0, **kw):
+        tried.append(load["lam"])
+        ok = load["lam"] <= 0.95  # this "panel" cannot be solved beyond 0.95 of its load
+        return MinimizeResult(x=np.asarray(X0), success=ok,
+                              status="converged" if ok else "max_iterations",
+                              message="converged in 1 iterations" if ok else "failed", nit=1,
+                              energy=0.0, residual=0.0 if ok else 1.0)
+
+    monkeypatch.setattr(continuation, "minimize", fake_minimize)
+    res, info = continuation.solve(None, np.zeros((1, 3)), tol=1e-8, max_iter=10,
+                                   set_load=lambda lam: load.update(lam=lam))
+    assert not res.success and info["load"] <= 0.95
+    steps, start, pairs = tried[1:], 0.0, []  # after the plain attempt at full load
+    for t in steps:
+        pairs.append((start, t))
+        if t <= 0.95:
+            start = t
+    assert len(pairs) == len(set(pairs)), steps  # no step from one load to one target twice

@@ -10,7 +10,7 @@ Models, in the order :func:`model_hessians` yields them:
    the mean |diagonal|, one try per iterate; the caller moves ``exact_shift`` between
    :data:`EXACT_SHIFT_MIN` and :data:`EXACT_SHIFT_MAX`). It keeps the true curvature of
    every other direction, which the projection loses: the projection's steps crawl
-   along the soft mode (the strip: 640 iterations and no convergence, against 24).
+   along the soft mode (the strip: 640 iterations and no convergence, against 28).
 2. Its element-wise positive semidefinite projection (``"psd"``): every element Hessian
    with its negative eigenvalues clamped to zero. Convex, but no longer the true model
    where elements are compressed, so convergence is only linear there.

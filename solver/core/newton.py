@@ -7,9 +7,9 @@
    factors as positive definite. A saddle is left along its direction of most negative
    curvature and the iteration goes on (:mod:`solver.core.stability`).
 2. Direction: the Newton step of the exact Hessian where that is positive definite,
-   which gives quadratic convergence near a minimum; otherwise of its element-wise PSD
-   projection, then of the projection plus a growing diagonal shift
-   (:mod:`solver.core.direction`). Dirichlet DOFs and the rigid modes of a free body are
+   which gives quadratic convergence near a minimum; otherwise of the exact Hessian with
+   a tiny shift (a soft mode near a bifurcation), of its element-wise PSD projection,
+   then of the projection plus a growing diagonal shift (:mod:`solver.core.direction`). Dirichlet DOFs and the rigid modes of a free body are
    held fixed in every step (:mod:`solver.core.constraints`).
 3. Line search: backtracking (Armijo) on the energy; a non-finite energy is a rejection,
    and a model whose step is rejected is replaced by the next one
@@ -98,8 +98,9 @@ class MinimizeResult:
         (float, line-search step length, above 1 when extrapolated, 1.0 for a saddle
         escape, 0.0 at the start) and ``regularization`` (str: the model Hessian of the
         step, ``"none"`` for the exact one, ``"psd"``, ``"psd+shift(mu)"``,
-        ``"none+damped(mu)"`` or ``"psd+damped(mu)"`` (the damped retry of a cut step, see
-        :func:`minimize`), or ``"saddle-escape"``).
+        ``"none+shift(mu)"`` (the exact one with a tiny shift, see
+        :mod:`solver.core.direction`), ``"none+damped(mu)"`` or ``"psd+damped(mu)"`` (the
+        damped retry of a cut step, see :func:`minimize`), or ``"saddle-escape"``).
     force_scale : float
         Force scale F of the residual (energy / length; 1.0 for a non-finite start).
     stable : bool or None

@@ -53,14 +53,16 @@ def lowest_eigenpair(H: sp.spmatrix) -> tuple[float, np.ndarray, float] | None:
     # the spectrum reaches below -scale. Near a bifurcation the lowest eigenvalues are ~1e-9
     # of scale and, seen from -scale, clustered: ARPACK did not converge in 5000 iterations
     # (300 s) on the +-45 strip at its pitchfork. So first the three nearest a small
-    # negative shift, where they are far apart (1 s there); a negative one among them is
+    # negative shift, where they are far apart (0.2 s there); a negative one among them is
     # the lowest unless the spectrum reaches farther below than the third lies above.
     near = _eigsh(H, k=min(3, N - 1), sigma=-SMALL_SHIFT * scale, v0=v0, maxiter=1000)
     if near is not None and near[0][0] < 0 and near[0][-1] > -near[0][0]:
         return float(near[0][0]), near[1][:, 0], scale
     far = _eigsh(H, k=1, sigma=-scale, v0=v0, maxiter=5000)
     if far is None:
-        far = near if near is not None else _eigsh(H, k=1, sigma=None, v0=v0, maxiter=20000)
+        far = _eigsh(H, k=1, sigma=None, v0=v0, maxiter=20000)
+    if far is None:
+        far = near  # the nearest zero, when nothing else converged
     if far is None:
         return None
     return float(far[0][0]), far[1][:, 0], scale

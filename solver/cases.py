@@ -444,6 +444,18 @@ def near_vertex_limit():
 
 
 #: name -> factory of every hard case
+def pitchfork_strip():
+    """+-45 strip at its twist/coil pitchfork (w sqrt(k/t) = 4.725, L = 4 w, h = w / 12):
+    the exact Hessian's lowest eigenvalue is -6e-9 of its mean diagonal (docs/model.md)."""
+    return strip(x=4.725, aspect=4.0, divisions=12)
+
+
+def pitchfork_crossply():
+    """[0/90] isotropic square near its saddle/cylinder transition (x = 5.938, h = L / 40),
+    the slowest of docs/validation.md's cross-ply sweep."""
+    return crossply_square(x=5.938, divisions=40)
+
+
 HARD_CASES = {
     "thin_rollup": thin_rollup,
     "shrinkage_30pct": shrinkage_30pct,
@@ -456,6 +468,8 @@ HARD_CASES = {
     "bifurcation_0_90": bifurcation_0_90,
     "all_passive": all_passive,
     "near_vertex_limit": near_vertex_limit,
+    "pitchfork_strip": pitchfork_strip,
+    "pitchfork_crossply": pitchfork_crossply,
 }
 
 

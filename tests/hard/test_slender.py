@@ -40,7 +40,7 @@ def test_pm45_strip_at_its_twist_coil_pitchfork_converges_without_load_steps():
     branch meet: the lowest eigenvalue of the exact Hessian is -6e-9 of its mean diagonal.
     The projection's steps crawled along that soft mode (640 iterations in 16 load steps,
     max_iterations); the exact Hessian with a tiny shift takes 28, with no load steps."""
-    r = solver.simulate(cases.strip(x=4.725, aspect=4, divisions=12))
+    r = solver.simulate(cases.pitchfork_strip())
     assert r.status == "converged" and r.diagnostics["stable"], r.message
     assert r.iterations <= 40 and r.diagnostics["load_steps"] == 0, r.message
     assert any(h.regularization.startswith("none+shift") for h in r.history)

@@ -16,12 +16,13 @@ import numpy as np
 
 from .laminate.clt import principal
 
-__all__ = ["RELAX_BETA", "linear_guess", "relaxed_curvatures"]
+__all__ = ["RELAX_BETA", "cylinder_direction", "linear_guess", "relaxed_curvatures"]
 
 
 def linear_guess(rest: np.ndarray, s_star: np.ndarray, area: np.ndarray,
                  thickness: float | None = None, *, n_mesh: int | None = None,
-                 edges: np.ndarray | None = None) -> np.ndarray:
+                 edges: np.ndarray | None = None, stiffness: np.ndarray | None = None
+                 ) -> np.ndarray:
     """The flat panel bent to the area-mean natural curvature, relaxed for its size.
 
     Rolls the panel isometrically onto a cylinder about the principal direction of the
@@ -35,6 +36,16 @@ def linear_guess(rest: np.ndarray, s_star: np.ndarray, area: np.ndarray,
     uniform-curvature model of that trade-off, which shrinks a saddle on large panels and
     turns it into a near-cylinder past the saddle-to-cylinder transition (Hyer 1981).
 
+    With ``stiffness`` (m, 6, 6), the faces' laminate stiffness C of s = (eps, K), and
+    ``thickness``, the axis is turned toward the cylinder the laminate prefers
+    (:func:`cylinder_direction`), in proportion to how far the relaxation went from the
+    natural shape toward a cylinder (all the way for a near-cylinder, not at all for a
+    saddle that stays one, whose axes linear theory gives); only for a panel of one
+    laminate. With bend-twist coupling (D16,
+    D26) that axis is not a principal direction of the natural curvature: on the 60 cm
+    ribbon of six plies 11 degrees off, which Newton then turned in 35 iterations; from
+    the preferred axis 16.
+
     ``rest`` (N, 2) -> (N, 3). With ``n_mesh`` and ``edges`` (E, 2) given (the layout of
     :mod:`solver.laminate.model`: mesh vertices, then one director vertex per edge), the
     directors are placed so that each mid-edge normal is the guessed surface's normal at
@@ -42,7 +53,7 @@ def linear_guess(rest: np.ndarray, s_star: np.ndarray, area: np.ndarray,
     normal by O(k h), an O(1) error in the discrete curvature.
     """
     n = len(rest) if n_mesh is None else n_mesh
-    surf = _guess_surface(rest[:n], s_star, area, thickness, edges)
+    surf = _guess_surface(rest[:n], s_star, area, thickness, edges, stiffness)
     X = surf(rest)
     if edges is not None and len(rest) > n and surf.curved:
         lo, hi = edges[:, 0], edges[:, 1]
@@ -63,6 +74,52 @@ def linear_guess(rest: np.ndarray, s_star: np.ndarray, area: np.ndarray,
     return X
 
 
+def _one_stack(C: np.ndarray, s_star: np.ndarray) -> bool:
+    """Every face has the same laminate: a panel of regions or pixels of other angles has
+    no one preferred axis (measured: its area-mean axis sent the free-form panel of
+    bench/slender.py from 54 to 255 iterations)."""
+    return bool(np.all(C == C[:1]) and np.all(s_star == s_star[:1]))
+
+
+def _toward_preferred_axis(u_dir, v_dir, Kbar, C_flat, k_nat, k_rel):
+    """``(u_dir, v_dir)`` turned toward :func:`cylinder_direction` by the fraction
+    1 - (|k_small| / |k_big|) / (natural ratio) of the way: 1 for a near-cylinder, 0 for
+    an unrelaxed saddle or dome (see :func:`linear_guess`)."""
+    ratio_nat = abs(k_nat[1]) / abs(k_nat[0])
+    ratio = abs(k_rel[1]) / abs(k_rel[0]) if k_rel[0] else ratio_nat
+    frac = 1.0 if ratio_nat == 0.0 else float(np.clip(1.0 - ratio / ratio_nat, 0.0, 1.0))
+    near = float(np.arctan2(u_dir[1], u_dir[0]))
+    turn = frac * (cylinder_direction(Kbar, C_flat.reshape(6, 6), near) - near)
+    if turn == 0.0:
+        return u_dir, v_dir
+    c, s = np.cos(turn), np.sin(turn)
+    R = np.array([[c, -s], [s, c]])
+    return R @ u_dir, R @ v_dir
+
+
+def cylinder_direction(K: np.ndarray, C: np.ndarray, near: float) -> float:
+    """The axis of the cylinder a laminate prefers: the direction theta (radians, within
+    45 degrees of ``near``) whose cylinder K = kappa n n^T, n = (cos, sin), has the least
+    energy (K - K*)^T D_r (K - K*), kappa optimal, in-plane strain free.
+
+    ``K`` (3,) natural curvature (Voigt, engineering twist), ``C`` (6, 6) stiffness of
+    s = (eps, K); D_r = D - C_Ke A^-1 C_eK is the bending stiffness with the in-plane strain
+    relaxed (a cylinder is developable: any uniform mid-plane strain fits it). For an
+    isotropic D_r it is the principal direction of K* (``near``) exactly. On a grid of 0.25
+    degrees: a start needs no more."""
+    Dr = C[3:, 3:] - C[3:, :3] @ np.linalg.solve(C[:3, :3], C[:3, 3:])
+    off = np.radians(np.arange(-180, 181) * 0.25)  # offsets from ``near``, 0 included
+    th = near + off
+    u = np.stack([np.cos(th) ** 2, np.sin(th) ** 2, 2.0 * np.cos(th) * np.sin(th)], axis=1)
+    uD = u @ Dr
+    kappa = (uD @ K) / np.einsum("ti,ti->t", uD, u)
+    r = kappa[:, None] * u - K
+    energy = np.einsum("ti,ij,tj->t", r, Dr, r)
+    i = int(np.argmin(energy))
+    # a tie with the principal direction keeps it (no round-off turn of the start)
+    return near if energy[i] >= energy[180] * (1.0 - 1e-12) else float(th[i])
+
+
 @dataclass(frozen=True)
 class _Surface:
     """A map (P, 2) -> (P, 3); ``curved`` False: the flat identity; ``span`` the panel's
@@ -77,7 +134,8 @@ class _Surface:
 
 
 def _guess_surface(rest: np.ndarray, s_star: np.ndarray, area: np.ndarray,
-                   thickness: float | None, edges: np.ndarray | None = None) -> _Surface:
+                   thickness: float | None, edges: np.ndarray | None = None,
+                   stiffness: np.ndarray | None = None) -> _Surface:
     """The map (P, 2) -> (P, 3) of :func:`linear_guess`, its parameters from the mesh
     vertices ``rest``; attributes ``curved`` (False: the flat identity) and ``span``."""
     w = area / area.sum()
@@ -106,7 +164,11 @@ def _guess_surface(rest: np.ndarray, s_star: np.ndarray, area: np.ndarray,
         # are its diagonals: along them it looks wide)
         th = np.linspace(0.0, np.pi, 90, endpoint=False)
         narrow = float(np.ptp(rest @ np.stack([np.cos(th), np.sin(th)]), axis=0).min())
+        k_nat = (k_big, k_small)
         k_big, k_small = relaxed_curvatures(k_big, k_small, width=narrow, thickness=thickness)
+        if stiffness is not None and _one_stack(stiffness, s_star):
+            u_dir, v_dir = _toward_preferred_axis(u_dir, v_dir, Kbar, w @ stiffness.reshape(
+                len(w), -1), k_nat, (k_big, k_small))
     # K is the second fundamental form per reference length^2; along the stretched
     # coordinate u the cylinder turns by K / lambda_u^2 per length, lambda_u^2 = 1 + 2 E_uu
     # (a 6 % difference at 5 % shrinkage, a radian of end rotation on a rolled ribbon).

@@ -275,7 +275,7 @@ def _guess(model, lam: Laminate, load: float = 1.0) -> np.ndarray:
     area = model.shell.kin.area
     H_mean = float(area @ lam.thickness / area.sum())
     return linear_guess(model.rest, load * lam.s_star, area, H_mean, n_mesh=model.n_mesh,
-                        edges=model.edges)
+                        edges=model.edges, stiffness=lam.C)
 
 
 def _build(sc: Scene, model, fields: PlyFields, lam: Laminate, guess: bool,

@@ -102,3 +102,53 @@ def test_narrow_twisted_strip_starts_as_a_helicoid():
 def test_extreme_sizes_give_a_finite_cylinder(W):
     a, b = sim.relaxed_curvatures(1.0, -1.0, width=W, thickness=1.0)
     assert np.isfinite([a, b]).all() and a == pytest.approx(1.0, abs=1e-6) and abs(b) < 1e-6
+
+
+def _stack(angles_deg, shrink):
+    """One face of plies 0.1 thick, carbon-like, each shrinking ``shrink`` across its fibers."""
+    P = len(angles_deg)
+    Q = np.broadcast_to(plane_stress_Q(np.array(14.0), np.array(1.0), np.array(0.7),
+                                       np.array(0.3)), (P, 1, 3, 3))
+    eig = np.zeros((P, 1, 3))
+    eig[:, 0, 1] = -np.asarray(shrink, dtype=float)
+    return laminate(thickness=np.full((P, 1), 0.1), Q=Q,
+                    angle=np.deg2rad(np.asarray(angles_deg, dtype=float))[:, None],
+                    eigenstrain=eig)
+
+
+def _cylinder_energy(K, C, th):
+    """(K - K*)^T D_r (K - K*) of the best cylinder about ``th``: the definition, written out."""
+    Dr = C[3:, 3:] - C[3:, :3] @ np.linalg.inv(C[:3, :3]) @ C[:3, 3:]
+    u = np.array([np.cos(th) ** 2, np.sin(th) ** 2, 2 * np.cos(th) * np.sin(th)])
+    kap = (u @ Dr @ K) / (u @ Dr @ u)
+    return (kap * u - K) @ Dr @ (kap * u - K)
+
+
+def test_preferred_cylinder_axis_is_the_principal_one_without_coupling():
+    """[0/90], top shrinking: D is orthotropic in the axes of K*, no turn (exactly)."""
+    lam = _stack([0.0, 90.0], [0.0, 0.01])
+    k1, k2, ang = sim.principal(lam.s_star[0, 3:])
+    near = ang if abs(k1) >= abs(k2) else ang + np.pi / 2
+    assert sim.cylinder_direction(lam.s_star[0, 3:], lam.C[0], near) == near
+
+
+def test_preferred_cylinder_axis_minimizes_the_cylinder_energy_with_coupling():
+    """A stack with bend-twist coupling (0/45, both shrinking): the axis returned has the least
+    cylinder energy, within the grid's 0.25 degrees, and differs from K*'s axis."""
+    lam = _stack([0.0, 45.0], [0.01, 0.01])
+    K, C = lam.s_star[0, 3:], lam.C[0]
+    k1, k2, ang = sim.principal(K)
+    near = ang if abs(k1) >= abs(k2) else ang + np.pi / 2
+    th = sim.cylinder_direction(K, C, near)
+    assert abs(th - near) > np.radians(3.0)  # 10.7 degrees on the slender 0/45 plate
+    for d in np.radians([-1.0, -0.25, 0.25, 1.0, 10.0]):
+        assert _cylinder_energy(K, C, th) <= _cylinder_energy(K, C, th + d) + 1e-15
+    assert _cylinder_energy(K, C, th) < _cylinder_energy(K, C, near)
+
+
+def test_six_ply_ribbon_starts_on_its_preferred_axis():
+    """The 60 cm ribbon of six plies: 35 Newton iterations from K*'s axis (11 degrees off
+    the result's), 16 from the laminate's preferred one; the same equilibrium."""
+    r = solver.simulate(solver.cases.slender_panel("ribbon60_6ply", mesh="preview"))
+    assert r.status == "converged" and r.iterations <= 20, r.message
+    assert r.summary.k2 == pytest.approx(-0.0985, rel=2e-3)

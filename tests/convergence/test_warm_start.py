@@ -69,9 +69,11 @@ def test_restart_from_own_equilibrium_takes_no_iteration(setup1_pair):
 
 
 def test_slender_slider_step_is_shorter_warm():
-    """The long Newton paths of slender panels (issue 12) are where warm starts pay:
-    a 40 x 10 cm ribbon of 0.2 mm plies at -30/30, measured 11 iterations warm, 23 cold."""
-    base = cases.slender_panel("ribbon40_m30_30")
+    """The long Newton paths of slender panels (issue 12) are where warm starts pay: the
+    60 cm ribbon of six plies, measured 5 iterations warm, 15 cold. (The 40 cm ribbon at
+    -30/30 took 11 and 23 until the cold start followed the laminate's preferred axis;
+    now 9 and 8.)"""
+    base = cases.slender_panel("ribbon60_6ply")
     a0 = base["plies"][-1]["fibers"]["angle"]
     prev = solver.simulate(_at(base, a0))
     cold = solver.simulate(_at(base, a0 + 4.5))

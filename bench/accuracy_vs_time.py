@@ -484,12 +484,14 @@ def main(argv=None) -> int:
     ap.add_argument("--quick", action="store_true",
                     help="3 sizes (1/12..1/48) x 4 tolerances, reference 1/64, 3 preset repeats")
     ap.add_argument("--json", metavar="FILE", help="write rows and tables to FILE as JSON")
-    ap.add_argument("--plot", metavar="PNG", default=str(ROOT / "docs" / "figures" / "pareto.png"),
-                    help="Pareto plot of error vs time (default docs/figures/pareto.png); "
-                    "'' for none")
+    ap.add_argument("--plot", metavar="PNG", default=None,
+                    help="Pareto plot of error vs time (default docs/figures/pareto.png, the "
+                    "documentation's figure; none with --quick); '' for none")
     ap.add_argument("--cases", default=",".join(cases_table()), help="comma-separated subset")
     ap.add_argument("--repeat", type=int, default=None, help="preset-table repeats (5; quick 3)")
     args = ap.parse_args(argv)
+    if args.plot is None:  # a smoke test must not overwrite the documented figure
+        args.plot = "" if args.quick else str(ROOT / "docs" / "figures" / "pareto.png")
     names = [c.strip() for c in args.cases.split(",") if c.strip()]
     unknown = set(names) - set(cases_table())
     if unknown:

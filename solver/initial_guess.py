@@ -81,7 +81,7 @@ def _one_stack(C: np.ndarray, s_star: np.ndarray) -> bool:
     return bool(np.all(C == C[:1]) and np.all(s_star == s_star[:1]))
 
 
-def _toward_preferred_axis(u_dir, v_dir, Kbar, C_flat, k_nat, k_rel):
+def _toward_preferred_axis(u_dir, v_dir, Kbar, C, k_nat, k_rel):
     """``(u_dir, v_dir)`` turned toward :func:`cylinder_direction` by the fraction
     1 - (|k_small| / |k_big|) / (natural ratio) of the way: 1 for a near-cylinder, 0 for
     an unrelaxed saddle or dome (see :func:`linear_guess`)."""
@@ -89,7 +89,7 @@ def _toward_preferred_axis(u_dir, v_dir, Kbar, C_flat, k_nat, k_rel):
     ratio = abs(k_rel[1]) / abs(k_rel[0]) if k_rel[0] else ratio_nat
     frac = 1.0 if ratio_nat == 0.0 else float(np.clip(1.0 - ratio / ratio_nat, 0.0, 1.0))
     near = float(np.arctan2(u_dir[1], u_dir[0]))
-    turn = frac * (cylinder_direction(Kbar, C_flat.reshape(6, 6), near) - near)
+    turn = frac * (cylinder_direction(Kbar, C, near) - near)
     if turn == 0.0:
         return u_dir, v_dir
     c, s = np.cos(turn), np.sin(turn)
@@ -167,8 +167,9 @@ def _guess_surface(rest: np.ndarray, s_star: np.ndarray, area: np.ndarray,
         k_nat = (k_big, k_small)
         k_big, k_small = relaxed_curvatures(k_big, k_small, width=narrow, thickness=thickness)
         if stiffness is not None and _one_stack(stiffness, s_star):
-            u_dir, v_dir = _toward_preferred_axis(u_dir, v_dir, Kbar, w @ stiffness.reshape(
-                len(w), -1), k_nat, (k_big, k_small))
+            # one stack: every face's C is stiffness[0]
+            u_dir, v_dir = _toward_preferred_axis(u_dir, v_dir, Kbar, stiffness[0], k_nat,
+                                                  (k_big, k_small))
     # K is the second fundamental form per reference length^2; along the stretched
     # coordinate u the cylinder turns by K / lambda_u^2 per length, lambda_u^2 = 1 + 2 E_uu
     # (a 6 % difference at 5 % shrinkage, a radian of end rotation on a rolled ribbon).

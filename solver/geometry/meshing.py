@@ -779,7 +779,9 @@ def _mesh_key(scene: Scene, h: float, max_vertices: int, extra_points, extra_seg
     the supports, the size h, the vertex limit and the extra points and segments. The ply
     thicknesses, materials, shrinkages and uniform or region angles, the other effects
     and the solver settings are left out: the mesh does not depend on them (the expected
-    curvature only through h)."""
+    curvature only through h). Not :func:`solver.mesh_key`, which names the mesh before
+    its size is computed and merges pixel matrices of one pattern: this key must be exact
+    on the mesher's inputs, so it keeps the pixel angles as given."""
     full = scene.model_dump(mode="json")
     data = {k: full[k] for k in ("units", "surface", "mesh")}
     data["plies"] = [{k: v for k, v in p["fibers"].items() if k in ("kind", "cutters")}

@@ -16,6 +16,7 @@ Hops caches 200 answers only.
 from __future__ import annotations
 
 import json
+import math
 
 import numpy as np
 from fastapi.responses import JSONResponse
@@ -77,14 +78,15 @@ def _numbers(name: str, values, warnings: list[str], what: str = "vertices") -> 
 
 
 def _vectors(name: str, values, warnings: list[str]) -> list[str]:
+    """Finite 3-vectors as Vector3d JSON (``{"X":..,"Y":..,"Z":..}``, shortest round-trip
+    digits, as ``json.dumps`` writes them); a warning for those left out."""
+    rows = [[float(c) for c in v] for v in values]
     datas, bad = [], []
-    for i, v in enumerate(values):
-        xyz = [number(c) for c in v]
-        if any(c is None for c in xyz):
-            bad.append(i)
+    for i, (x, y, z) in enumerate(rows):
+        if math.isfinite(x) and math.isfinite(y) and math.isfinite(z):
+            datas.append(f'{{"X":{x!r},"Y":{y!r},"Z":{z!r}}}')
         else:
-            datas.append(json.dumps({"X": float(v[0]), "Y": float(v[1]), "Z": float(v[2])},
-                                    separators=(",", ":")))
+            bad.append(i)
     if bad:
         _not_finite(name, bad, len(values), warnings, "vertices")
     return datas

@@ -8,7 +8,10 @@ load steps, steps taken along the second-order corrected curve, vertices, time, 
 slenderness L/t and k L of the result. Target: converged within 40 iterations.
 
     python bench/slender.py [--presets preview,default] [--cases a,b] [--reference]
-                            [--json FILE]
+                            [--family] [--json FILE]
+
+``--family`` runs ``solver.cases.PIXEL_FAMILY`` instead: six 25 cm plates of random pixel
+angles, the panels on which the Newton budgets of ``solver.core.continuation`` were measured.
 
 ``--reference`` also solves each panel's reference stack (:func:`reference_stack`: the same
 outline, plies and mesh (the panel's own mesh size), laid 0/90 with only the top ply
@@ -29,7 +32,7 @@ import time
 from pathlib import Path
 
 import solver
-from solver.cases import SLENDER_CASES, slender_panel
+from solver.cases import PIXEL_FAMILY, SLENDER_CASES, slender_panel
 
 
 def reference_stack(scene: dict) -> dict:
@@ -75,7 +78,11 @@ def main():
     ap.add_argument("--json", help="write the rows to this file")
     ap.add_argument("--reference", action="store_true",
                     help="also solve each panel's 0/90 top-shrinking reference stack")
+    ap.add_argument("--family", action="store_true",
+                    help="the mixed-angle pixel plates of solver.cases.PIXEL_FAMILY")
     args = ap.parse_args()
+    if args.family:
+        args.cases = ",".join(PIXEL_FAMILY)
     rows = []
     print(f"solver: {solver.__file__}")
     print(f"{'case':22s} {'preset':8s} {'verts':>6s} {'status':15s} {'it':>5s} {'fact':>5s} "

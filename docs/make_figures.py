@@ -1444,7 +1444,7 @@ def render_solver_notes(data):
                      for n, s in worst]), "",
              "Near a pitchfork the Hessian is nearly singular and the energy landscape is "
              "flat, so Newton needs many iterations (critical slowing down); where plain "
-             "Newton fails within 60 iterations the solver ramps the eigenstrain in load "
+             "Newton fails within 150 iterations the solver ramps the eigenstrain in load "
              "steps (continuation)"
              + (", which then converges." if not bad else
                 f", which converges in all but {len(bad)} run{'s' if len(bad) > 1 else ''} "

@@ -495,7 +495,8 @@ def slender_panel(name, *, mesh="preview"):
     -------
     dict
     """
-    return dict(SLENDER_CASES[name](), mesh=_mesh(mesh))
+    factory = SLENDER_CASES.get(name) or PIXEL_FAMILY[name]
+    return dict(factory(), mesh=_mesh(mesh))
 
 
 def _freeform_cut():
@@ -519,6 +520,22 @@ def _pixels_mixed():
     return {"surface": {"kind": "plate", "length": 25, "width": 25},
             "plies": [_carbon(0.0, 0.0, 0.02),
                       _carbon(0.0, 0.01, 0.02, fibers={"kind": "pixels", "angles": angles})]}
+
+
+def pixel_plate(seed, n):
+    """A 25 x 25 cm plate like ``pixels_mixed`` whose top ply is an ``n`` x ``n`` matrix of
+    random angles in 15-degree steps (``numpy.random.default_rng(seed)``)."""
+    rng = np.random.default_rng(seed)
+    angles = (rng.integers(0, 12, size=(n, n)) * 15.0 - 90.0).tolist()
+    return {"units": "cm", "surface": {"kind": "plate", "length": 25, "width": 25},
+            "plies": [_carbon(0.0, 0.0, 0.02),
+                      _carbon(0.0, 0.01, 0.02, fibers={"kind": "pixels", "angles": angles})]}
+
+
+#: name -> factory of a family of mixed-angle pixel plates (``bench/slender.py --family``),
+#: the panels on which Newton's budgets before load steps were measured
+PIXEL_FAMILY = {f"pixels_s{seed}_{n}x{n}": (lambda seed=seed, n=n: pixel_plate(seed, n))
+                for seed, n in ((1, 5), (2, 5), (3, 4), (4, 6), (5, 5), (6, 3))}
 
 
 def _rect(kind, length, width, plies):

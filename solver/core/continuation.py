@@ -19,6 +19,18 @@ import numpy as np
 
 from .newton import MinimizeResult, minimize
 
+# Newton budgets. Plain Newton gets at most PLAIN_BUDGET iterations when continuation is
+# on, each load step at most STEP_BUDGET (never fewer than STEP_MIN). Measured on six
+# 25 cm pixel plates of mixed angles at preview (3 x 3 to 6 x 6 pixels, the only panels of
+# the benches that need load steps): with 60 and 50 they took 42-304 iterations in all
+# (up to 7 load steps; mean 186), with 150 and 150 42-143 (no load steps; mean 97). Plain
+# Newton there converges in 60-150 iterations along a long, shallow path; stopping it at
+# 60 and ramping the load made it walk most of that path again in every step, and steps
+# that stopped at 50 iterations were at residuals of 1e-4 to 1e-5, nearly converged.
+PLAIN_BUDGET = 150
+STEP_BUDGET = 150
+STEP_MIN = 40
+
 
 def solve(system, X0, *, set_load, tol, max_iter, callback=None, force_scale=None, fixed=None,
           linear_solver="auto", start_for_load=None, enabled=True) -> tuple[MinimizeResult, dict]:
@@ -38,10 +50,8 @@ def solve(system, X0, *, set_load, tol, max_iter, callback=None, force_scale=Non
     t_start = time.perf_counter()
     kw = dict(callback=callback, force_scale=force_scale, fixed=fixed, linear_solver=linear_solver)
     set_load(1.0)
-    # Plain Newton gets at most 60 iterations when continuation is on: a solve that has
-    # not converged by then is better continued in load steps than ground on.
-    plain = minimize(system, X0, tol=tol, max_iter=min(max_iter, 60) if enabled else max_iter,
-                     **kw)
+    plain = minimize(system, X0, tol=tol,
+                     max_iter=min(max_iter, PLAIN_BUDGET) if enabled else max_iter, **kw)
     info = dict(load_steps=0, plain_status=plain.status, load=1.0)
     if plain.success or plain.status == "cancelled" or not enabled:
         return plain, info
@@ -56,7 +66,8 @@ def solve(system, X0, *, set_load, tol, max_iter, callback=None, force_scale=Non
         target = min(1.0, lam + inc)
         set_load(target)
         start = X if start_for_load is None or lam > 0 else start_for_load(target)
-        r = minimize(system, start, tol=tol, max_iter=max(40, max_iter // 4), **kw)
+        r = minimize(system, start, tol=tol,
+                     max_iter=max(STEP_MIN, min(max_iter, STEP_BUDGET)), **kw)
         runs.append(r)
         steps += 1
         base = history[-1]["iteration"] if history else 0

@@ -90,10 +90,11 @@ def _trial(system: System, x: np.ndarray, P: np.ndarray, Q: np.ndarray | None, a
            ) -> tuple[float, np.ndarray, bool]:
     """Energy, point and ``curved`` flag of the lower of ``x + alpha P + alpha^2 Q`` and
     ``x + alpha P`` (the line when ``Q`` is None)."""
-    xt = x + alpha * P
+    # (the system's retraction: gauge freedoms back at rest, see solver.core.gauge)
+    xt = system.retract(x + alpha * P)
     Et = system.energy(xt)
     if Q is not None:
-        xc = xt + (alpha * alpha) * Q
+        xc = system.retract(x + alpha * P + (alpha * alpha) * Q)
         Ec = system.energy(xc)
         if np.isfinite(Ec) and not Ec >= Et:  # also when the line's energy is NaN
             return Ec, xc, True

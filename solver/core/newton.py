@@ -42,6 +42,7 @@ import numpy as np
 
 from .constraints import constrain, held_dofs, rigid_vertices
 from .direction import EXACT_SHIFT_MAX, EXACT_SHIFT_MIN, descent_direction, model_hessians, shifted
+from .gauge import ReducedFactorizer
 from .linalg import Factorizer, NotPositiveDefinite
 from .linesearch import backtrack_curve
 from .stability import escape_saddle, is_positive_definite
@@ -284,6 +285,16 @@ class _Run:
     damp: float = 0.0  # shift of the last damped retry that won (see _damped)
     exact_shift: float = EXACT_SHIFT_MIN  # the exact Hessian's next shift (_next_exact_shift)
     corrected: int = 0  # steps taken along the second-order corrected curve
+    step_fac: Factorizer | ReducedFactorizer | None = None  # this iterate's (factorizer())
+
+    def factorizer(self, x: np.ndarray, held: np.ndarray, H) -> Factorizer | ReducedFactorizer:
+        """The factorizer of the models at ``x``: ``fac`` itself, or, for a system with a
+        gauge, ``fac`` in that iterate's reduced coordinates (:mod:`solver.core.gauge`;
+        ``H`` gives the sparsity pattern of the full models)."""
+        gauge = self.system.gauge
+        if gauge is None:
+            return self.fac
+        return ReducedFactorizer(self.fac, gauge.basis(x, held, H))
 
     def assemble(self, x: np.ndarray) -> Assembly:
         """Energy, gradient and exact Hessian at ``x`` (n, 3), timed."""
@@ -313,6 +324,8 @@ def _setup(system: System, X0, fixed, hessian: str, linear_solver: str
     x = np.array(X0, dtype=float, copy=True)
     if x.shape != (system.n, 3) or not np.all(np.isfinite(x)):
         raise ValueError(f"X0 must be a finite array of shape ({system.n}, 3)")
+    if system.gauge is not None:  # reduced steps keep the gauge at rest: start there
+        x = system.retract(x)
     if hessian not in ("exact", "projected"):
         raise ValueError("hessian must be 'exact' or 'projected'")
     fac = Factorizer(linear_solver)
@@ -321,7 +334,10 @@ def _setup(system: System, X0, fixed, hessian: str, linear_solver: str
         fixed_mask[np.asarray(fixed, dtype=bool).reshape(-1)] = True
     # Dirichlet conditions already remove every rigid mode.
     modes = system.invariance if not fixed_mask.any() else "none"
-    rigid_verts = rigid_vertices(x) if modes != "none" and system.n >= 3 else None
+    # with a gauge (directors after the mesh vertices) the 3-2-1 vertices are mesh
+    # vertices: a held director could not turn, a partly held one not step consistently
+    pick = x if system.gauge is None else x[: system.gauge.n]
+    rigid_verts = rigid_vertices(pick) if modes != "none" and pick.shape[0] >= 3 else None
     timing = {"assembly_s": 0.0, "factor_s": 0.0, "solve_s": 0.0, "line_search_s": 0.0,
               "stability_s": 0.0}
     return x, _Run(system, fac, fixed_mask, modes, rigid_verts, timing)
@@ -409,7 +425,7 @@ def _stationary_verdict(run: _Run, x: np.ndarray, asm: Assembly, escapes: int,
     t0 = time.perf_counter()
     held = run.held(x)
     Hc = constrain(run.system, asm.hessian, held)
-    stable = is_positive_definite(run.fac, Hc)
+    stable = is_positive_definite(run.factorizer(x, held, asm.hessian), Hc)
     run.timing["stability_s"] += time.perf_counter() - t0
     if stable:
         return _Verdict("converged", True)
@@ -469,6 +485,7 @@ def _newton_step(run: _Run, x: np.ndarray, asm: Assembly, g: np.ndarray, flat_ok
         None when none of ``MAX_MODELS`` models gave an accepted step.
     """
     held = run.held(x)
+    run.step_fac = run.factorizer(x, held, asm.hessian)
     models = model_hessians(run.system, asm, held, mu_last, exact, run.exact_shift)
     for _ in range(MAX_MODELS):
         t0 = time.perf_counter()
@@ -525,7 +542,7 @@ def _model_step(run: _Run, x: np.ndarray, asm: Assembly, g: np.ndarray, held: np
     """
     t0 = time.perf_counter()
     try:
-        solve = run.fac.factor(H)
+        solve = (run.step_fac or run.fac).factor(H)
     except NotPositiveDefinite:
         solve = None
     run.timing["factor_s"] += time.perf_counter() - t0

@@ -13,6 +13,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+from .gauge import ReducedFactorizer
 from .linalg import Factorizer, NotPositiveDefinite
 from .system import System
 
@@ -21,7 +22,7 @@ ESCAPE_SPAN = 1e-2  # first escape step: this fraction of the bounding-box diago
 SMALL_SHIFT = 1e-6  # first shift of the eigen-solver, times max|diag| (lowest_eigenpair)
 
 
-def is_positive_definite(fac: Factorizer, H: sp.spmatrix) -> bool:
+def is_positive_definite(fac: Factorizer | ReducedFactorizer, H: sp.spmatrix) -> bool:
     """True if ``H`` factors as positive definite (one factorization, counted by ``fac``)."""
     try:
         fac.factor(H)

@@ -20,6 +20,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..terms.base import Evaluation, Term
+from .gauge import DirectorGauge
 
 #: recent patterns by the systems' element arrays; only patterns of at most
 #: _PATTERN_CACHE_MAX_ENTRIES index-map entries are kept (~2k-vertex shells and smaller)
@@ -56,6 +57,9 @@ class System:
         self.n = int(n_vertices)
         self.terms: list[Term] = []
         self._pattern: dict | None = None
+        #: reduced coordinates for gauge freedoms (:class:`solver.core.gauge.DirectorGauge`
+        #: for a laminate's directors), or None: Newton then steps in all 3n coordinates
+        self.gauge: DirectorGauge | None = None
 
     # -- building -------------------------------------------------------------------
     def add(self, term: Term) -> Term:
@@ -205,6 +209,11 @@ class System:
     def energy(self, X) -> float:
         """Total energy at ``X`` (n, 3)."""
         return self.assemble(X, order=0).energy
+
+    def retract(self, X) -> np.ndarray:
+        """``X`` (n, 3) with the gauge freedoms put back where they rest (the
+        :attr:`gauge`'s retraction); ``X`` itself when there is no gauge."""
+        return X if self.gauge is None else self.gauge.retract(X)
 
     @property
     def corrects_steps(self) -> bool:

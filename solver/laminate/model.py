@@ -17,6 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..core.gauge import DirectorGauge
 from ..core.system import System
 from ..terms.shell import Shell
 from ..terms.springs import Springs
@@ -108,4 +109,6 @@ def build_shell_model(vertices: np.ndarray, faces: np.ndarray, lam: Laminate,
     gj = np.r_[edges[:, 0], edges[:, 1]]
     L = np.linalg.norm(rest[gi] - rest[gj], axis=1)
     system.add(Springs(gi, gj, L, k, name="director"))
+    # Newton steps in reduced coordinates: one unknown per director (solver.core.gauge)
+    system.gauge = DirectorGauge(n, edges, L[:E], L[E:])
     return ShellModel(system, rest, n, F, shell, edges, lam, count == 1)

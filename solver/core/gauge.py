@@ -102,7 +102,7 @@ class DirectorGauge:
         E = self.edges.shape[0]
         self.E = E
         self.n_reduced = 3 * self.n + E
-        self._patterns: dict = {}  # A's pattern (shape, nnz) -> (P, lin)
+        self._pattern: tuple | None = None  # (A's (shape, nnz), P, lin): one per system
 
     # -- retraction -------------------------------------------------------------------------
     def retract(self, X: np.ndarray) -> np.ndarray:
@@ -168,8 +168,7 @@ class DirectorGauge:
         rows_a, cols_a = np.concatenate(rows), np.concatenate(cols)
         T = sp.csr_matrix((np.concatenate(data), (rows_a, cols_a)), shape=(N3, self.n_reduced))
         key = (A_pattern.shape, A_pattern.nnz)
-        cached = self._patterns.get(key)
-        if cached is None:
+        if self._pattern is None or self._pattern[0] != key:
             ones = sp.csr_matrix((np.ones(rows_a.size), (rows_a, cols_a)),
                                  shape=(N3, self.n_reduced))
             S = sp.csr_matrix((np.ones(A_pattern.nnz), A_pattern.indices, A_pattern.indptr),
@@ -179,11 +178,8 @@ class DirectorGauge:
             nr = self.n_reduced
             lin = (np.repeat(np.arange(nr, dtype=np.int64), np.diff(P.indptr)) * nr
                    + P.indices)
-            cached = (P, lin)
-            if len(self._patterns) > 8:
-                self._patterns.clear()
-            self._patterns[key] = cached
-        return Reduction(T, cached[0], cached[1])
+            self._pattern = (key, P, lin)
+        return Reduction(T, self._pattern[1], self._pattern[2])
 
 
 class ReducedFactorizer:

@@ -285,7 +285,6 @@ class _Run:
     damp: float = 0.0  # shift of the last damped retry that won (see _damped)
     exact_shift: float = EXACT_SHIFT_MIN  # the exact Hessian's next shift (_next_exact_shift)
     corrected: int = 0  # steps taken along the second-order corrected curve
-    step_fac: Factorizer | ReducedFactorizer | None = None  # this iterate's (factorizer())
 
     def factorizer(self, x: np.ndarray, held: np.ndarray, H) -> Factorizer | ReducedFactorizer:
         """The factorizer of the models at ``x``: ``fac`` itself, or, for a system with a
@@ -485,17 +484,18 @@ def _newton_step(run: _Run, x: np.ndarray, asm: Assembly, g: np.ndarray, flat_ok
         None when none of ``MAX_MODELS`` models gave an accepted step.
     """
     held = run.held(x)
-    run.step_fac = run.factorizer(x, held, asm.hessian)
+    fac = run.factorizer(x, held, asm.hessian)
     models = model_hessians(run.system, asm, held, mu_last, exact, run.exact_shift)
     for _ in range(MAX_MODELS):
         t0 = time.perf_counter()
         reg, mu, H = next(models)  # building a model (the projection) counts as factoring
         run.timing["factor_s"] += time.perf_counter() - t0
-        found = _model_step(run, x, asm, g, held, H, flat_ok, reg != "none", prev_step)
+        found = _model_step(run, fac, x, asm, g, held, H, flat_ok, reg != "none", prev_step)
         if found is None:
             continue
         if found[0] <= DAMP_CUT and not mu:  # a shifted model's own ladder does this
-            found, reg = _damped(run, x, asm, g, held, H, flat_ok, prev_step, found, reg)
+            found, reg = _damped(run, fac, x, asm, g, held, H, flat_ok, prev_step, found,
+                                 reg)
         run.corrected += found[2]
         run.exact_shift = _next_exact_shift(run.exact_shift, reg)
         # the exact Hessian's shift is not the projection's: mu_last keeps the latter's
@@ -516,8 +516,9 @@ def _next_exact_shift(level: float, reg: str) -> float:
     return min(10.0 * level, EXACT_SHIFT_MAX)
 
 
-def _model_step(run: _Run, x: np.ndarray, asm: Assembly, g: np.ndarray, held: np.ndarray,
-                H, flat_ok: bool, convexified: bool, prev_step: np.ndarray | None
+def _model_step(run: _Run, fac: Factorizer | ReducedFactorizer, x: np.ndarray, asm: Assembly,
+                g: np.ndarray, held: np.ndarray, H, flat_ok: bool, convexified: bool,
+                prev_step: np.ndarray | None
                 ) -> tuple[float, np.ndarray, bool] | None:
     """Factor the model ``H``, take its step, correct it and line-search it.
 
@@ -525,6 +526,8 @@ def _model_step(run: _Run, x: np.ndarray, asm: Assembly, g: np.ndarray, held: np
     ----------
     run, x, asm, g, flat_ok
         As in :func:`_newton_step`.
+    fac : Factorizer or ReducedFactorizer
+        The iterate's factorizer (:meth:`_Run.factorizer`).
     held : ndarray of int
         Flat DOF indices held in the step.
     H : csr_matrix, shape (3n, 3n)
@@ -542,7 +545,7 @@ def _model_step(run: _Run, x: np.ndarray, asm: Assembly, g: np.ndarray, held: np
     """
     t0 = time.perf_counter()
     try:
-        solve = (run.step_fac or run.fac).factor(H)
+        solve = fac.factor(H)
     except NotPositiveDefinite:
         solve = None
     run.timing["factor_s"] += time.perf_counter() - t0
@@ -562,8 +565,8 @@ def _model_step(run: _Run, x: np.ndarray, asm: Assembly, g: np.ndarray, held: np
     return found
 
 
-def _damped(run: _Run, x: np.ndarray, asm: Assembly, g: np.ndarray, held: np.ndarray, H,
-            flat_ok: bool, prev_step: np.ndarray | None, found: tuple, reg: str
+def _damped(run: _Run, fac: Factorizer | ReducedFactorizer, x: np.ndarray, asm: Assembly,
+            g: np.ndarray, held: np.ndarray, H, flat_ok: bool, prev_step: np.ndarray | None, found: tuple, reg: str
             ) -> tuple[tuple, str]:
     """The damped retry of a step cut to ``DAMP_CUT`` or less (see :func:`minimize`).
 
@@ -586,7 +589,7 @@ def _damped(run: _Run, x: np.ndarray, asm: Assembly, g: np.ndarray, held: np.nda
         t0 = time.perf_counter()
         Hs = shifted(run.system, H, mu)
         run.timing["factor_s"] += time.perf_counter() - t0
-        trial = _model_step(run, x, asm, g, held, Hs, flat_ok, True, prev_step)
+        trial = _model_step(run, fac, x, asm, g, held, Hs, flat_ok, True, prev_step)
         if trial is not None:
             E = run.system.energy(trial[1])
             if E < E_best:

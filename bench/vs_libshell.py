@@ -8,7 +8,8 @@ machine, with a mean dominant curvature of 1.0385 /m at 1,681 vertices; those fi
 given by the issue, because libshell is not installable here.
 
 For each size the mesh size is chosen so that our (unstructured) mesh has about libshell's
-vertex count. Prints vertices, DOFs, Newton iterations, factorizations, assembly and
+vertex count. Prints vertices, DOFs (and the unknowns factored: one per director, see
+``solver.core.gauge``), Newton iterations, factorizations, assembly and
 factorization time, total, the mean dominant curvature (the mean over the vertices of k1,
 the larger principal curvature: the panel rolls about one axis, k2 is near 0; this is the
 measure of the issue's table, where ``simulate`` gave 1.036 at 538 vertices) and the
@@ -76,7 +77,8 @@ def run(n_target: int) -> dict:
     total = time.perf_counter() - t
     st = res.diagnostics["solver_timing"]
     row = dict(target_vertices=n_target, size=h, vertices=res.diagnostics["vertices"],
-               dofs=res.diagnostics["dofs"], status=res.status, iterations=res.iterations,
+               dofs=res.diagnostics["dofs"], factored=res.diagnostics["factored_dofs"],
+               status=res.status, iterations=res.iterations,
                factorizations=res.diagnostics["factorizations"], assembly_s=st["assembly_s"],
                factor_s=st["factor_s"], solve_s=res.timing.solve_s, total_s=total,
                curvature=mean_dominant(res), libshell_s=LIBSHELL_S.get(n_target))
@@ -119,9 +121,9 @@ def main(argv=None) -> int:
         print(json.dumps(json_safe(dict(rows=rows, summary=summary)), indent=1))
         return 0
     print_table(
-        ["vertices", "DOFs", "status", "it", "fact", "assembly s", "factor s", "total s",
+        ["vertices", "DOFs", "factored", "status", "it", "fact", "assembly s", "factor s", "total s",
          "asm share", "mean |k|", "libshell s", "speed-up"],
-        [[str(r["vertices"]), f"{r['dofs']:,}", r["status"], str(r["iterations"]),
+        [[str(r["vertices"]), f"{r['dofs']:,}", f"{r['factored']:,}", r["status"], str(r["iterations"]),
           str(r["factorizations"]), f"{r['assembly_s']:.2f}", f"{r['factor_s']:.2f}",
           f"{r['total_s']:.2f}", f"{100 * r['assembly_share']:.0f} %", f"{r['curvature']:.4f}",
           "-" if r["libshell_s"] is None else f"{r['libshell_s']:g}",

@@ -226,6 +226,8 @@ def simulate(scene, *, progress=None, cancel=None, max_vertices: int | None = No
         warnings=warnings,
         diagnostics=dict(
             vertices=model.n_mesh, faces=int(mesh.faces.shape[0]), dofs=3 * model.system.n,
+            factored_dofs=(3 * model.system.n if model.system.gauge is None
+                           else model.system.gauge.n_reduced),
             mesh_size=st.size.to_dict(),
             force_scale=scale, factorizations=res.n_factorizations,
             corrected_steps=res.n_corrected,

@@ -161,3 +161,9 @@ def test_newton_factors_one_unknown_per_director(monkeypatch):
     n, E = r.diagnostics["vertices"], r.diagnostics["dofs"] // 3 - r.diagnostics["vertices"]
     assert sizes and set(sizes) == {3 * n + E}
     assert 3 * n + E < 0.55 * 3 * (n + E)
+
+
+def test_diagnostics_report_the_factored_unknowns():
+    d = solver.simulate(cases.setup1()).diagnostics
+    edges = d["dofs"] // 3 - d["vertices"]
+    assert d["factored_dofs"] == 3 * d["vertices"] + edges

@@ -32,8 +32,6 @@ and a held director (a clamped edge) neither turns nor follows its edge.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 import scipy.sparse as sp
 
@@ -41,43 +39,149 @@ import scipy.sparse as sp
 REST_RTOL = 1e-12
 
 
-@dataclass
 class Reduction:
     """The basis T of one iterate and the fixed-pattern map ``A -> T^T A T``.
 
+    T is held in 3 x 3 blocks (BSR) with every column padded to a block: a director's
+    one column (its turn u) is the first of its block, the other two are zero. Block
+    products keep zero blocks (SciPy's ``bsr_matmat`` does not prune them, unlike CSR
+    products, which drop exact zeros), so ``T^T A T`` always has the same block pattern
+    and its reduced entries are read out by one fixed gather: no search, no scatter per
+    model (:class:`_Layout`).
+
     Attributes
     ----------
-    T : csr_matrix, shape (3N, nr)
-        Columns: the 3n mesh DOFs (vertex-major), then one per director (edge order).
-    pattern : csr_matrix, shape (nr, nr)
-        Structural pattern of ``T^T A T`` (the same at every iterate, so CHOLMOD's
-        symbolic analysis is reused).
-    lin : ndarray of int64
-        Row-major linear index (``row * nr + col``) of every entry of ``pattern``, sorted.
+    Tb, Tt : bsr_matrix, shape (3N, 3N)
+        T and T^T, padded (block rows and columns: system vertices).
+    layout : _Layout
+        The fixed index maps of the system's pattern.
     """
 
-    T: sp.csr_matrix
-    pattern: sp.csr_matrix
-    lin: np.ndarray
+    def __init__(self, Tb: sp.bsr_matrix, Tt: sp.bsr_matrix, layout: _Layout):
+        self.Tb, self.Tt, self.layout = Tb, Tt, layout
+
+    @property
+    def T(self) -> sp.csr_matrix:
+        """T (3N, nr) in CSR, unpadded: the 3n mesh DOFs (vertex-major), then one column
+        per director (edge order)."""
+        return self.Tb.tocsr()[:, self.layout.keep]
 
     def reduce(self, A: sp.spmatrix) -> sp.csr_matrix:
-        """``T^T A T`` (nr, nr) in :attr:`pattern`, explicit zeros kept."""
-        Q = (self.T.T @ A @ self.T).tocoo()
-        nr = self.pattern.shape[0]
-        pos = np.searchsorted(self.lin, Q.row.astype(np.int64) * nr + Q.col)
-        data = np.bincount(pos, weights=Q.data, minlength=self.pattern.nnz)
-        return sp.csr_matrix((data, self.pattern.indices, self.pattern.indptr),
-                             shape=self.pattern.shape)
+        """``T^T A T`` (nr, nr) in the fixed reduced pattern, explicit zeros kept."""
+        lay = self.layout
+        Ab = sp.bsr_matrix((A.data[lay.a_perm].reshape(-1, 3, 3), lay.a_indices, lay.a_indptr),
+                           shape=A.shape, blocksize=(3, 3))
+        P = self.Tt @ (Ab @ self.Tb)
+        return sp.csr_matrix((lay.gather(P), lay.r_indices, lay.r_indptr),
+                             shape=(lay.nr, lay.nr))
 
     def factored(self, solve_reduced):
         """``b (3N,) -> T (T^T A T)^-1 T^T b`` from the reduced solve."""
-        T = self.T
+        keep, Tb, Tt = self.layout.keep, self.Tb, self.Tt
 
         def solve(b):
-            y = solve_reduced(T.T @ np.asarray(b, dtype=float).reshape(-1))
-            return T @ np.asarray(y, dtype=float).reshape(-1)
+            y = solve_reduced((Tt @ np.asarray(b, dtype=float).reshape(-1))[keep])
+            yp = np.zeros(Tb.shape[1])
+            yp[keep] = np.asarray(y, dtype=float).reshape(-1)
+            return Tb @ yp
 
         return solve
+
+
+class _Layout:
+    """Index maps of one system pattern, built once (every array indexes data only).
+
+    Parameters
+    ----------
+    n, E : int
+        Mesh vertices and directors (system vertices N = n + E).
+    edges : ndarray of int, shape (E, 2)
+    A_pattern : csr_matrix, shape (3N, 3N)
+        The full models' pattern: dense 3 x 3 blocks (every term couples whole vertices).
+
+    Attributes
+    ----------
+    keep : ndarray of int, shape (nr,)
+        Padded index of every reduced DOF: 3v + c for the mesh, 3(n + e) for director e.
+    t_indptr, t_indices, t_order : block pattern of T and the order that sorts its
+        blocks as built by :meth:`DirectorGauge.basis` (mesh identities, then each
+        director's a, b and own block); ``tt_*`` the same for T^T.
+    a_perm, a_indptr, a_indices : A's CSR data reordered into 3 x 3 blocks.
+    r_indptr, r_indices : the reduced CSR pattern (sorted); its data comes from the
+        product's blocks by :meth:`gather`.
+    """
+
+    def __init__(self, n: int, E: int, edges: np.ndarray, A_pattern: sp.csr_matrix):
+        N = n + E
+        self.key = (A_pattern.shape, A_pattern.nnz)
+        self.n, self.E, self.nr = n, E, 3 * n + E
+        self.keep = np.concatenate([np.arange(3 * n), 3 * (n + np.arange(E))])
+        gid = n + np.arange(E)
+        # T's blocks in build order: (v, v) identities, (g, a), (g, b), (g, g)
+        brow = np.concatenate([np.arange(n), gid, gid, gid])
+        bcol = np.concatenate([np.arange(n), edges[:, 0], edges[:, 1], gid])
+        self.t_order, self.t_indptr, self.t_indices = _block_pattern(brow, bcol, N)
+        self.tt_order, self.tt_indptr, self.tt_indices = _block_pattern(bcol, brow, N)
+        self.a_perm, self.a_indptr, self.a_indices = _csr_to_blocks(A_pattern)
+        self._product_key: tuple | None = None
+
+    def gather(self, P: sp.bsr_matrix) -> np.ndarray:
+        """The reduced CSR data from the padded product P (its block pattern is fixed; the
+        read-out positions are built on the first product and checked on every one)."""
+        if (self._product_key is None or not np.array_equal(P.indptr, self._product_key[0])
+                or not np.array_equal(P.indices, self._product_key[1])):
+            self._build_gather(P)
+        return P.data.reshape(-1)[self._pos]
+
+    def _build_gather(self, P: sp.bsr_matrix) -> None:
+        N = self.n + self.E
+        bi = np.repeat(np.arange(N), np.diff(P.indptr))  # block row of every block
+        bj = P.indices
+        r, c = np.meshgrid(np.arange(3), np.arange(3), indexing="ij")
+        rows = (3 * bi[:, None, None] + r).reshape(-1)  # padded indices of every entry
+        cols = (3 * bj[:, None, None] + c).reshape(-1)
+        pos = np.arange(rows.size)
+        to_reduced = np.full(3 * N, -1, dtype=np.int64)
+        to_reduced[self.keep] = np.arange(self.nr)
+        rr, cc = to_reduced[rows], to_reduced[cols]
+        ok = (rr >= 0) & (cc >= 0)
+        rr, cc, pos = rr[ok], cc[ok], pos[ok]
+        order = np.lexsort((cc, rr))
+        self._pos = pos[order]
+        self.r_indices = cc[order].astype(np.int32)
+        self.r_indptr = np.concatenate(
+            [[0], np.cumsum(np.bincount(rr, minlength=self.nr))]).astype(np.int32)
+        self._product_key = (P.indptr.copy(), P.indices.copy())
+
+
+def _block_pattern(brow: np.ndarray, bcol: np.ndarray, N: int):
+    """Sorting order, indptr and indices of the blocks (brow[k], bcol[k]) of an N x N
+    block matrix (no duplicates)."""
+    order = np.lexsort((bcol, brow))
+    indptr = np.concatenate([[0], np.cumsum(np.bincount(brow, minlength=N))])
+    return order, indptr.astype(np.int32), bcol[order].astype(np.int32)
+
+
+def _csr_to_blocks(A: sp.csr_matrix):
+    """For a CSR matrix made of dense 3 x 3 blocks with sorted indices (a system's
+    pattern is), the permutation of its data into BSR block order ((nb, 3, 3),
+    row-major in each block), and the BSR indptr and indices."""
+    indptr, indices = A.indptr, A.indices
+    nb_row = np.diff(indptr)[0::3] // 3  # blocks per block row
+    b_indptr = np.concatenate([[0], np.cumsum(nb_row)])
+    start = indptr[0:-1:3]  # CSR position of each block row's first entry
+    blk_row = np.repeat(np.arange(nb_row.size), nb_row)
+    rank = np.arange(b_indptr[-1]) - b_indptr[blk_row]  # block's rank in its block row
+    r, c = np.meshgrid(np.arange(3), np.arange(3), indexing="ij")
+    perm = (start[blk_row][:, None, None] + r * 3 * nb_row[blk_row][:, None, None]
+            + 3 * rank[:, None, None] + c)
+    b_indices = indices[start[blk_row] + 3 * rank] // 3
+    dense = np.array_equal(np.diff(indptr), np.repeat(3 * nb_row, 3)) and np.array_equal(
+        indices[perm].reshape(-1),
+        np.broadcast_to(3 * b_indices[:, None, None] + c, perm.shape).reshape(-1))
+    if not dense:
+        raise ValueError("the models' pattern is not made of dense 3 x 3 blocks")
+    return perm.reshape(-1), b_indptr.astype(np.int32), b_indices.astype(np.int32)
 
 
 class DirectorGauge:
@@ -102,7 +206,7 @@ class DirectorGauge:
         E = self.edges.shape[0]
         self.E = E
         self.n_reduced = 3 * self.n + E
-        self._pattern: tuple | None = None  # (A's (shape, nnz), P, lin): one per system
+        self._layout: _Layout | None = None  # index maps of the system's pattern
 
     # -- retraction -------------------------------------------------------------------------
     def retract(self, X: np.ndarray) -> np.ndarray:
@@ -137,7 +241,6 @@ class DirectorGauge:
         """The :class:`Reduction` at ``X`` (N, 3) for the held flat DOFs ``held`` and the
         sparsity pattern of the full matrices it will reduce."""
         n, E = self.n, self.E
-        N3 = 3 * (n + E)
         ea, eb = self.edges[:, 0], self.edges[:, 1]
         a, b, g = X[ea], X[eb], X[n:n + E]
         u = np.cross(b - a, g - a)
@@ -146,40 +249,25 @@ class DirectorGauge:
         Minv = np.linalg.inv(np.stack([g - a, g - b, u], axis=1))
         Da = Minv[:, :, 0, None] * (g - a)[:, None, :]  # (E, 3 row c of g, 3 col c' of a)
         Db = Minv[:, :, 1, None] * (g - b)[:, None, :]
-        hmask = np.zeros(N3, dtype=bool)
+        hmask = np.zeros(3 * (n + E), dtype=bool)
         hmask[held] = True
-        gid = n + np.arange(E)
-        g_held = np.asarray(hmask.reshape(-1, 3)[gid].any(axis=1), dtype=bool)
-        rows = [np.arange(3 * n)]
-        cols = [np.arange(3 * n)]
-        data = [np.ones(3 * n)]
-        r_g = 3 * gid[:, None, None] + np.arange(3)[None, :, None]  # (E, 3, 1): g's rows
-        for V, D in ((ea, Da), (eb, Db)):
-            c_v = 3 * V[:, None, None] + np.arange(3)[None, None, :]  # (E, 1, 3): v's cols
-            # held: zero entries, not absent ones, so that the pattern (and CHOLMOD's
-            # symbolic analysis of T^T A T) does not depend on what is held
-            follow = ~(hmask[c_v] | g_held[:, None, None])
-            rows.append(np.broadcast_to(r_g, D.shape).reshape(-1))
-            cols.append(np.broadcast_to(c_v, D.shape).reshape(-1))
-            data.append((D * follow).reshape(-1))
-        rows.append((3 * gid[:, None] + np.arange(3)).reshape(-1))
-        cols.append(np.repeat(3 * n + np.arange(E), 3))
-        data.append(u.reshape(-1))
-        rows_a, cols_a = np.concatenate(rows), np.concatenate(cols)
-        T = sp.csr_matrix((np.concatenate(data), (rows_a, cols_a)), shape=(N3, self.n_reduced))
-        key = (A_pattern.shape, A_pattern.nnz)
-        if self._pattern is None or self._pattern[0] != key:
-            ones = sp.csr_matrix((np.ones(rows_a.size), (rows_a, cols_a)),
-                                 shape=(N3, self.n_reduced))
-            S = sp.csr_matrix((np.ones(A_pattern.nnz), A_pattern.indices, A_pattern.indptr),
-                              shape=A_pattern.shape)
-            P = (ones.T @ S @ ones).tocsr()
-            P.sort_indices()
-            nr = self.n_reduced
-            lin = (np.repeat(np.arange(nr, dtype=np.int64), np.diff(P.indptr)) * nr
-                   + P.indices)
-            self._pattern = (key, P, lin)
-        return Reduction(T, self._pattern[1], self._pattern[2])
+        hv = hmask.reshape(-1, 3)
+        g_held = np.asarray(hv[n:].any(axis=1), dtype=bool)
+        # held: zero entries, not absent ones, so that the pattern (and CHOLMOD's
+        # symbolic analysis of T^T A T) does not depend on what is held
+        Da *= ~(hv[ea][:, None, :] | g_held[:, None, None])
+        Db *= ~(hv[eb][:, None, :] | g_held[:, None, None])
+        Du = np.zeros((E, 3, 3))
+        Du[:, :, 0] = u  # a director's column: its turn, first of its padded block
+        blocks = np.concatenate([np.broadcast_to(np.eye(3), (n, 3, 3)), Da, Db, Du])
+        lay = self._layout
+        if lay is None or lay.key != (A_pattern.shape, A_pattern.nnz):
+            lay = self._layout = _Layout(n, E, self.edges, A_pattern)
+        shape = (3 * (n + E), 3 * (n + E))
+        Tb = sp.bsr_matrix((blocks[lay.t_order], lay.t_indices, lay.t_indptr), shape=shape)
+        Tt = sp.bsr_matrix((blocks[lay.tt_order].transpose(0, 2, 1), lay.tt_indices,
+                            lay.tt_indptr), shape=shape)
+        return Reduction(Tb, Tt, lay)
 
 
 class ReducedFactorizer:

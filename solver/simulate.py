@@ -230,7 +230,7 @@ def simulate(scene, *, progress=None, cancel=None, max_vertices: int | None = No
                            else model.system.gauge.n_reduced),
             mesh_size=st.size.to_dict(),
             force_scale=scale, factorizations=res.n_factorizations,
-            corrected_steps=res.n_corrected,
+            corrected_steps=res.n_corrected, certified_indefinite=res.n_certified,
             solver_timing=res.timing, assembled_terms=res.terms, stable=res.stable,
             initial_guess=initial_guess, load_steps=cont["load_steps"],
             plain_newton_status=cont["plain_status"],

@@ -44,8 +44,8 @@ def solve(system, X0, *, set_load, tol, max_iter, callback=None, force_scale=Non
     steps, the result describes the whole solve (plain attempt and every step): ``nit``
     and the iteration count in the message are the total, ``history`` has every
     iteration, ``timing`` sums each phase over the runs (``total_s`` is the wall time of
-    the whole solve, ``plain_s`` that of the plain attempt), and ``n_factorizations`` and
-    ``n_corrected`` are the totals.
+    the whole solve, ``plain_s`` that of the plain attempt), and ``n_factorizations``,
+    ``n_corrected`` and ``n_certified`` are the totals.
     """
     t_start = time.perf_counter()
     kw = dict(callback=callback, force_scale=force_scale, fixed=fixed, linear_solver=linear_solver)
@@ -90,13 +90,14 @@ def solve(system, X0, *, set_load, tol, max_iter, callback=None, force_scale=Non
     timing = merged_timing(runs, t_start)
     n_fact = sum(r.n_factorizations for r in runs)
     n_corr = sum(r.n_corrected for r in runs)
+    n_cert = sum(r.n_certified for r in runs)
     plain_note = (f"plain Newton {plain.status} ({_headline(plain.message)}), so the "
                   f"eigenstrain was ramped in {steps} load steps")
     if lam >= 1.0 and last.success:
         msg = (f"{with_total(last.message, nit)}; {plain_note} "
                f"({nit - plain.nit} of the {nit} iterations)")
         return replace(last, message=msg, nit=nit, history=history, timing=timing,
-                       n_factorizations=n_fact, n_corrected=n_corr), info
+                       n_factorizations=n_fact, n_corrected=n_corr, n_certified=n_cert), info
     # honest failure: the best iterate at full load is the plain attempt's unless the
     # continuation reached full load
     best = plain if lam < 1.0 else last
@@ -106,7 +107,8 @@ def solve(system, X0, *, set_load, tol, max_iter, callback=None, force_scale=Non
     msg = (f"{head}; continuation reached only {lam:.3g} of the eigenstrain load in {steps} "
            f"load steps ({nit} iterations in all)")
     res = replace(best, message=msg, status=status, success=False, nit=nit, history=history,
-                  timing=timing, n_factorizations=n_fact, n_corrected=n_corr)
+                  timing=timing, n_factorizations=n_fact, n_corrected=n_corr,
+                  n_certified=n_cert)
     if not np.all(np.isfinite(res.x)):  # pragma: no cover - minimize never returns these
         res = replace(res, x=np.asarray(X0, dtype=float))
     return res, info

@@ -75,15 +75,18 @@ class Reduction:
         return sp.csr_matrix((lay.gather(P), lay.r_indices, lay.r_indptr),
                              shape=(lay.nr, lay.nr))
 
+    def lift(self, y: np.ndarray) -> np.ndarray:
+        """``T y`` (3N,) of a reduced vector ``y`` (nr,)."""
+        yp = np.zeros(self.Tb.shape[1])
+        yp[self.layout.keep] = np.asarray(y, dtype=float).reshape(-1)
+        return self.Tb @ yp
+
     def factored(self, solve_reduced):
         """``b (3N,) -> T (T^T A T)^-1 T^T b`` from the reduced solve."""
-        keep, Tb, Tt = self.layout.keep, self.Tb, self.Tt
+        keep, Tt = self.layout.keep, self.Tt
 
         def solve(b):
-            y = solve_reduced((Tt @ np.asarray(b, dtype=float).reshape(-1))[keep])
-            yp = np.zeros(Tb.shape[1])
-            yp[keep] = np.asarray(y, dtype=float).reshape(-1)
-            return Tb @ yp
+            return self.lift(solve_reduced((Tt @ np.asarray(b, dtype=float).reshape(-1))[keep]))
 
         return solve
 
@@ -236,6 +239,16 @@ class DirectorGauge:
         X[n + np.flatnonzero(off)] = a + s[:, None] * e + h[:, None] * w
         return X
 
+    def principal_groups(self) -> list[np.ndarray]:
+        """DOF groups of the reduced matrix whose principal submatrices certify
+        indefiniteness (:mod:`solver.core.certificate`): each mesh vertex's 3 DOFs, and
+        each edge's 7 (its two vertices and its director's turn)."""
+        n, E = self.n, self.E
+        vert = 3 * np.arange(n)[:, None] + np.arange(3)
+        edge = np.concatenate([vert[self.edges[:, 0]], vert[self.edges[:, 1]],
+                               (3 * n + np.arange(E))[:, None]], axis=1)
+        return [vert, edge]
+
     # -- basis ------------------------------------------------------------------------------
     def basis(self, X: np.ndarray, held: np.ndarray, A_pattern: sp.csr_matrix) -> Reduction:
         """The :class:`Reduction` at ``X`` (N, 3) for the held flat DOFs ``held`` and the
@@ -277,11 +290,19 @@ class ReducedFactorizer:
     def __init__(self, fac, reduction: Reduction):
         self.fac = fac
         self.reduction = reduction
+        self._last: tuple | None = None  # (A, T^T A T) of the last model reduced
+
+    def reduced(self, A):
+        """``T^T A T``, reduced once per model (a certificate and the factorization of the
+        same model share it)."""
+        if self._last is None or self._last[0] is not A:
+            self._last = (A, self.reduction.reduce(A))
+        return self._last[1]
 
     @property
     def n_factorizations(self) -> int:
         return self.fac.n_factorizations
 
     def factor(self, A):
-        solve_r = self.fac.factor(self.reduction.reduce(A))
+        solve_r = self.fac.factor(self.reduced(A))
         return self.reduction.factored(solve_r)

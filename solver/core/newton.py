@@ -40,6 +40,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .certificate import Certificate, PrincipalBlocks
 from .constraints import constrain, held_dofs, rigid_vertices
 from .direction import EXACT_SHIFT_MAX, EXACT_SHIFT_MIN, descent_direction, model_hessians, shifted
 from .gauge import ReducedFactorizer
@@ -112,6 +113,10 @@ class MinimizeResult:
         Sparse factorizations attempted, including rejected models and stability checks.
     n_corrected : int
         Steps taken along the second-order corrected curve (see :func:`minimize`).
+    n_certified : int
+        Exact models not factored because a principal submatrix showed them indefinite
+        (:mod:`solver.core.certificate`; tried after an iterate whose step was not the
+        exact Hessian's).
     timing : dict of str to float
         Wall time in seconds: ``assembly_s``, ``factor_s`` (building and factoring
         models), ``solve_s``, ``line_search_s``, ``stability_s`` (checks and saddle
@@ -133,6 +138,7 @@ class MinimizeResult:
     stable: bool | None = None
     n_factorizations: int = 0
     n_corrected: int = 0
+    n_certified: int = 0
     timing: dict = field(default_factory=dict)
     terms: dict = field(default_factory=dict)
 
@@ -264,7 +270,8 @@ def minimize(system: System, X0, *, tol: float = 1e-8, max_iter: int = 200, call
                           nit=nit, energy=float(asm.energy), residual=r, history=history,
                           force_scale=run.F, stable=stable,
                           n_factorizations=run.fac.n_factorizations,
-                          n_corrected=run.corrected, timing=run.timing,
+                          n_corrected=run.corrected, n_certified=run.certified,
+                          timing=run.timing,
                           terms=asm.terms)
 
 
@@ -285,6 +292,25 @@ class _Run:
     damp: float = 0.0  # shift of the last damped retry that won (see _damped)
     exact_shift: float = EXACT_SHIFT_MIN  # the exact Hessian's next shift (_next_exact_shift)
     corrected: int = 0  # steps taken along the second-order corrected curve
+    certify: bool = False  # the last step was not the exact Hessian's: certify it first
+    certified: int = 0  # exact models ruled out by a certificate, not factored
+    blocks: PrincipalBlocks | None = None  # the certificate's gather (one pattern per run)
+
+    def certificate(self, fac: Factorizer | ReducedFactorizer, H) -> tuple[Certificate, float]:
+        """The principal-submatrix certificate (:mod:`solver.core.certificate`) of the
+        model ``H`` in the coordinates ``fac`` factors, and v^T M v for its vector v, where
+        M is what a diagonal shift of ``H`` adds there (I, or T^T T in reduced ones)."""
+        A = fac.reduced(H) if isinstance(fac, ReducedFactorizer) else H
+        if self.blocks is None or self.blocks.key != (A.shape, A.nnz):
+            gauge = self.system.gauge
+            groups = (gauge.principal_groups() if isinstance(fac, ReducedFactorizer)
+                      and gauge is not None else self.system.principal_groups())
+            self.blocks = PrincipalBlocks(groups, A)
+        cert = self.blocks.certify(A)
+        if not isinstance(fac, ReducedFactorizer) or not np.isfinite(cert.lam):
+            return cert, 1.0
+        Tv = fac.reduction.lift(cert.v)
+        return cert, float(Tv @ Tv)
 
     def factorizer(self, x: np.ndarray, held: np.ndarray, H) -> Factorizer | ReducedFactorizer:
         """The factorizer of the models at ``x``: ``fac`` itself, or, for a system with a
@@ -486,9 +512,17 @@ def _newton_step(run: _Run, x: np.ndarray, asm: Assembly, g: np.ndarray, flat_ok
     held = run.held(x)
     fac = run.factorizer(x, held, asm.hessian)
     models = model_hessians(run.system, asm, held, mu_last, exact, run.exact_shift)
+    cert = None  # (Certificate, v^T M v) of the exact model, where it is certified
     for _ in range(MAX_MODELS):
         t0 = time.perf_counter()
         reg, mu, H = next(models)  # building a model (the projection) counts as factoring
+        if reg.startswith("none") and run.certify:
+            # after an indefinite exact model, rule the exact ones out before factoring
+            cert = cert or run.certificate(fac, H)  # the first is the unshifted one
+            if cert[0].rules_out(mu, cert[1]):
+                run.certified += 1
+                run.timing["factor_s"] += time.perf_counter() - t0
+                continue
         run.timing["factor_s"] += time.perf_counter() - t0
         found = _model_step(run, fac, x, asm, g, held, H, flat_ok, reg != "none", prev_step)
         if found is None:
@@ -498,6 +532,7 @@ def _newton_step(run: _Run, x: np.ndarray, asm: Assembly, g: np.ndarray, flat_ok
                                  reg)
         run.corrected += found[2]
         run.exact_shift = _next_exact_shift(run.exact_shift, reg)
+        run.certify = not reg.startswith("none")
         # the exact Hessian's shift is not the projection's: mu_last keeps the latter's
         return _Step(found[1], found[0], reg, 0.0 if reg.startswith("none") else mu)
     return None

@@ -230,6 +230,20 @@ class System:
                 _add_rows(F, t.elements, f)
         return F
 
+    def principal_groups(self) -> list[np.ndarray]:
+        """DOF groups whose principal submatrices certify indefiniteness
+        (:mod:`solver.core.certificate`): every vertex's 3 DOFs, and the 6 of the two
+        vertices of every two-vertex element (springs)."""
+        vert = 3 * np.arange(self.n)[:, None] + np.arange(3)
+        groups = [vert]
+        pairs = [np.asarray(t.elements, dtype=np.int64) for t in self.terms
+                 if t.elements.size and t.elements.shape[1] == 2]
+        if pairs:
+            e = np.unique(np.sort(np.concatenate(pairs), axis=1), axis=0)
+            e = e[e[:, 0] != e[:, 1]]
+            groups.append(np.concatenate([vert[e[:, 0]], vert[e[:, 1]]], axis=1))
+        return groups
+
     def gradient(self, X) -> np.ndarray:
         """Gradient (n, 3) at ``X``."""
         return self.assemble(X, order=1).gradient

@@ -86,8 +86,9 @@ def main():
         t_nt = next((t for t, res in trace if res * r.force_scale <= common), t_newton)
     ratio = t_lb / t_nt
     print(f"hanging net {args.n} x {args.n}: {system.n} vertices")
-    print(f"Newton    {r.status:15s} {r.nit:6d} iterations ({r.n_corrected} corrected) "
-          f"{t_newton:8.2f} s  energy {r.energy:.10g}  |grad| {target:.2e}")
+    print(f"Newton    {r.status:15s} {r.nit:6d} iterations ({r.n_corrected} corrected, "
+          f"{r.n_factorizations} factorizations, {r.n_certified} models certified "
+          f"indefinite) {t_newton:8.2f} s  energy {r.energy:.10g}  |grad| {target:.2e}")
     print(f"L-BFGS-B  {'reached' if lb['reached'] else 'not reached':15s} {lb['nit']:6d} "
           f"iterations {lb['time_s']:8.2f} s  energy {lb['energy']:.10g}  "
           f"|grad| {lb['best_grad_norm']:.2e} (smallest; stop: {lb['message']})")
@@ -96,6 +97,8 @@ def main():
     if args.json:
         Path(args.json).write_text(json.dumps(dict(
             n=args.n, newton=dict(status=r.status, nit=r.nit, corrected=r.n_corrected,
+                                  factorizations=r.n_factorizations,
+                                  certified=r.n_certified,
                                   time_s=t_newton, energy=r.energy, grad_norm=target,
                                   time_to_common_s=t_nt),
             lbfgs=lb, common_grad_norm=common, ratio=ratio), indent=1))

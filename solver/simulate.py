@@ -189,6 +189,7 @@ def simulate(scene, *, progress=None, cancel=None, max_vertices: int | None = No
         return bool(cancel()) if cancel is not None else False
 
     res, cont = solve(model.system, X0, set_load=model.shell.set_load,
+                      set_membrane=model.shell.set_membrane,
                       tol=sc.solver.tolerance, max_iter=sc.solver.max_iterations,
                       callback=callback, force_scale=scale, linear_solver=linear_solver,
                       fixed=build.fixed, start_for_load=start_for_load, enabled=continuation)
@@ -233,6 +234,7 @@ def simulate(scene, *, progress=None, cancel=None, max_vertices: int | None = No
             corrected_steps=res.n_corrected, certified_indefinite=res.n_certified,
             solver_timing=res.timing, assembled_terms=res.terms, stable=res.stable,
             initial_guess=initial_guess, load_steps=cont["load_steps"],
+            membrane_steps=cont["membrane_steps"],
             plain_newton_status=cont["plain_status"],
             start="warm" if start_info and start_info["used"] else cold,
             warm_start=start_info,

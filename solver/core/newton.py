@@ -61,6 +61,10 @@ DAMP_CUT = 0.25  # a step accepted at this length or shorter is also tried dampe
 DAMP_START = 1e-4  # first damping shift, times the mean |diagonal| of the model (1e-3: worse)
 DAMP_TRIES = 3  # shifts tried, tenfold apart, while the damped step is cut too
 ALIGN_COS = 0.98  # cosine to the previous step above which a step is "the same way"
+# A crawl (minimize(max_crawl=...)): exact-Hessian steps cut this short. On bench/slender.py
+# at preview the panels that converge in 5-19 iterations cut at most one such step; those
+# that walk a curved valley for 41-338 iterations cut one every second iteration:
+CRAWL_CUT = 0.125
 
 
 @dataclass
@@ -150,7 +154,8 @@ class MinimizeResult:
 
 def minimize(system: System, X0, *, tol: float = 1e-8, max_iter: int = 200, callback=None,
              force_scale: float | None = None, fixed=None, hessian: str = "exact",
-             linear_solver: str = "auto", check_stability: bool = True) -> MinimizeResult:
+             linear_solver: str = "auto", check_stability: bool = True,
+             max_crawl: int | None = None) -> MinimizeResult:
     """Minimize the system's energy from ``X0`` with a globalized sparse Newton method.
 
     Parameters
@@ -175,6 +180,12 @@ def minimize(system: System, X0, *, tol: float = 1e-8, max_iter: int = 200, call
     linear_solver : {"auto", "cholmod", "superlu"}
     check_stability : bool
         Require a positive definite exact Hessian at the end (default True).
+    max_crawl : int, optional
+        Stop ("stalled") once this many steps of the exact Hessian (positive definite
+        there) were cut to ``CRAWL_CUT`` or less: the iterates then zig-zag along a
+        curved valley (a long path; a caller that can change the problem, e.g.
+        :func:`solver.core.continuation.solve`, does better than following it). None
+        (default) never stops for that.
 
     Returns
     -------
@@ -214,7 +225,7 @@ def minimize(system: System, X0, *, tol: float = 1e-8, max_iter: int = 200, call
     history = [_entry(0, asm, r, 0.0, "none")]
     status, stable = None, None
     notes: list[str] = []
-    nit = escapes = 0
+    nit = escapes = crawls = 0
     mu_last = 0.0  # shift of the last accepted shifted step: where the next shifts start
     prev_step = None  # the last accepted Newton step (3n,); None at the start, after escapes
     watch = _Watch(best=(asm.energy, x.copy(), asm), stagnation=_Stagnation(r),
@@ -259,6 +270,12 @@ def minimize(system: System, X0, *, tol: float = 1e-8, max_iter: int = 200, call
         if stop is not None:
             status = stop[0]
             notes.append(stop[1])
+            break
+        crawls += step.regularization.startswith("none") and step.alpha <= CRAWL_CUT
+        if max_crawl is not None and crawls >= max_crawl and r > max(tol, run.floor(asm)):
+            status = "stalled"
+            notes.append(f"crawling: {crawls} exact Newton steps were cut to "
+                         f"{CRAWL_CUT:g} or less (a curved valley)")
             break
 
     if status != "converged" and watch.best[0] < asm.energy:

@@ -30,6 +30,10 @@ class ShellMaterial:
     def set_load(self, lam: float) -> None:
         """Scale the load of the law by ``lam`` in [0, 1]."""
 
+    def set_membrane(self, s: float) -> None:
+        """Soften the law's membrane stiffness by ``s`` in (0, 1] (for continuation; see
+        :meth:`QuadraticLaminate.set_membrane`). Does nothing by default."""
+
 
 class QuadraticLaminate(ShellMaterial):
     """Quadratic laminate law psi(s) = 1/2 (s - s*)^T C (s - s*) + f.
@@ -54,6 +58,7 @@ class QuadraticLaminate(ShellMaterial):
     ----------
     s_star, frustration : the current (load-scaled) values.
     s_star_full, frustration_full : their values at full load.
+    C_full : C at full membrane stiffness (``C`` is softened by :meth:`set_membrane`).
     """
 
     def __init__(self, C, s_star, frustration=None, n_elements=None):
@@ -63,7 +68,9 @@ class QuadraticLaminate(ShellMaterial):
             n_elements = C.shape[0] if C.ndim == 3 else s_star.shape[0] if s_star.ndim == 2 else 1
         m = int(n_elements)
         C = np.broadcast_to(C, (m, 6, 6))
-        self.C = 0.5 * (C + C.transpose(0, 2, 1))  # psi sees only the symmetric part
+        self.C_full = 0.5 * (C + C.transpose(0, 2, 1))  # psi sees only the symmetric part
+        self.C = self.C_full
+        self.membrane = 1.0
         self.s_star_full = np.broadcast_to(s_star, (m, 6)).copy()
         f = np.zeros(m) if frustration is None else np.asarray(frustration, dtype=float)
         self.frustration_full = np.broadcast_to(f, (m,)).copy()
@@ -74,6 +81,22 @@ class QuadraticLaminate(ShellMaterial):
         self.load = float(lam)
         self.s_star = self.load * self.s_star_full
         self.frustration = self.load**2 * self.frustration_full
+
+    def set_membrane(self, s: float) -> None:
+        """C -> W C W with W = diag(sqrt(s) I3, I3): A -> s A, B -> sqrt(s) B, D kept.
+
+        s* stays the minimizer (psi - f is still a positive semidefinite form in
+        s - s*), so only the cost of stretching away from the natural strain falls: the
+        laminate behaves as one 1/sqrt(s) times thicker in membrane-to-bending ratio with
+        the same natural curvature. ``s = 1`` restores ``C_full`` exactly."""
+        if not 0.0 < s <= 1.0:
+            raise ValueError("the membrane factor must be in (0, 1]")
+        self.membrane = float(s)
+        if s == 1.0:
+            self.C = self.C_full
+            return
+        w = np.r_[np.full(3, np.sqrt(s)), np.ones(3)]
+        self.C = self.C_full * w[:, None] * w[None, :]
 
     def evaluate(self, s, order=2, rows=None):
         """psi, C (s - s*) and C (a view: do not modify) of the elements ``rows``."""

@@ -151,6 +151,11 @@ class Shell(Term):
         self.load = float(lam)
         self.material.set_load(self.load)
 
+    def set_membrane(self, s: float) -> None:
+        """Soften the membrane stiffness by ``s`` in (0, 1] (the membrane ramp of
+        :func:`solver.core.continuation.solve`; 1 restores it)."""
+        self.material.set_membrane(s)
+
     # -- evaluation -------------------------------------------------------------------
     def _measures(self, x, order):
         """s (m, 6), J (m, 6, 18) and the state for the Hessian, at x = X[elements]."""

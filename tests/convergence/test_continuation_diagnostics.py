@@ -99,10 +99,12 @@ def test_with_total_rewrites_only_the_headline():
 
 
 def test_simulate_reports_the_whole_solve():
+    """simulate tries the membrane ramp first (tests/convergence/test_membrane_ramp.py)."""
     scene = dict(SCENE, solver={"tolerance": 1e-8, "max_iterations": 1})
     r = solver.simulate(scene, initial_guess="flat")
     d = r.diagnostics
-    assert d["load_steps"] >= 1 and d["plain_newton_status"] == "max_iterations"
+    assert d["membrane_steps"] >= 1 and d["plain_newton_status"] == "max_iterations"
+    assert f"ramped in {d['membrane_steps']} steps" in r.message
     assert r.status == "converged"
     assert _count(r.message) == r.iterations == len(r.history) - 1
     st = d["solver_timing"]

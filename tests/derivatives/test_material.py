@@ -72,3 +72,39 @@ def test_load_scaling():
     np.testing.assert_allclose(mat.evaluate(s)[0], ref.evaluate(s)[0], rtol=1e-14)
     mat.set_load(1.0)
     np.testing.assert_array_equal(mat.s_star, mat.s_star_full)
+
+
+@pytest.mark.parametrize("factor", [1e-4, 0.01, 0.3])
+def test_softened_membrane_keeps_the_natural_state(factor):
+    """set_membrane(s): C -> W C W, W = diag(sqrt(s) I3, I3) (the membrane ramp of
+    solver.core.continuation): the derivatives stay exact, s* stays the minimum, a pure
+    membrane deviation costs s times as much and a pure bending one the same."""
+    mat = law()
+    devs = (_dev(0), _dev(3))
+    full = [total(mat, mat.s_star + d) for d in devs]
+    mat.set_membrane(factor)
+    s = mat.s_star + rng.normal(size=mat.s_star.shape)
+    assert rel_err(mat.evaluate(s, order=1)[1], fd_gradient(lambda t: total(mat, t), s, 0.1)) < 1e-8
+    psi, grad, hess = mat.evaluate(mat.s_star, order=2)
+    np.testing.assert_allclose(psi, mat.frustration, rtol=1e-15)
+    np.testing.assert_allclose(grad, 0.0, atol=1e-15)
+    assert np.linalg.eigvalsh(hess).min() > 0
+    f = float(np.sum(mat.frustration))
+    soft = [total(mat, mat.s_star + d) for d in devs]
+    np.testing.assert_allclose(soft[0] - f, factor * (full[0] - f), rtol=1e-12)
+    np.testing.assert_allclose(soft[1] - f, full[1] - f, rtol=1e-12)
+    mat.set_membrane(1.0)
+    assert mat.C is mat.C_full
+
+
+def _dev(first):
+    """A deviation (5, 6) in the membrane (first=0) or the bending (first=3) measures only."""
+    d = np.zeros((5, 6))
+    d[:, first:first + 3] = rng.normal(size=(5, 3)) * 0.1
+    return d
+
+
+@pytest.mark.parametrize("factor", [0.0, -0.1, 1.5, np.nan])
+def test_membrane_factor_out_of_range_is_refused(factor):
+    with pytest.raises(ValueError, match="membrane factor"):
+        law().set_membrane(factor)

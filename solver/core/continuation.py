@@ -61,7 +61,8 @@ def solve(system, X0, *, set_load, tol, max_iter, callback=None, force_scale=Non
     if given, softens the membrane stiffness by ``s`` in (0, 1]: plain Newton then stops
     early when it crawls (``minimize(max_crawl=MAX_CRAWL)``), and the membrane ramp
     (:data:`MEMBRANE_STAGES`, each stage from the last one's equilibrium, the first from
-    ``X0``, all at full load) is tried before the load ramp.
+    ``X0``, all at full load) is tried before the load ramp when plain Newton crawled or
+    reached its iteration limit.
 
     Returns the result (the full-load one when continuation succeeds) and a dict with
     ``load_steps`` and ``membrane_steps`` (0 when plain Newton sufficed), ``plain_status``
@@ -84,9 +85,10 @@ def solve(system, X0, *, set_load, tol, max_iter, callback=None, force_scale=Non
     budget = max(STEP_MIN, min(max_iter, STEP_BUDGET))
     runs = [plain]
     why = _headline(plain.message) + (", crawling along a curved valley"
-                                      if "crawling:" in plain.message else "")
+                                      if plain.crawled else "")
     plain_note = f"plain Newton {plain.status} ({why})"
-    if ramp:
+    # the ramp shortens a long path; a stall at round-off or without descent is not one
+    if ramp and (plain.crawled or plain.status == "max_iterations"):
         last, steps, reached = _membrane_ramp(system, X0, set_membrane, runs, tol, budget, kw)
         info["membrane_steps"] = steps
         note = f"the membrane stiffness was ramped in {steps} steps"

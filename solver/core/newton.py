@@ -128,6 +128,8 @@ class MinimizeResult:
     terms : dict
         Per energy term at ``x``: name -> ``{"energy": float, "elements": int,
         "time_s": float}`` (time of that term's last assembly, seconds).
+    crawled : bool
+        Stopped ("stalled") for crawling (``max_crawl``).
     """
 
     x: np.ndarray
@@ -145,6 +147,7 @@ class MinimizeResult:
     n_certified: int = 0
     timing: dict = field(default_factory=dict)
     terms: dict = field(default_factory=dict)
+    crawled: bool = False
 
     @property
     def fun(self) -> float:
@@ -226,6 +229,7 @@ def minimize(system: System, X0, *, tol: float = 1e-8, max_iter: int = 200, call
     status, stable = None, None
     notes: list[str] = []
     nit = escapes = crawls = 0
+    crawled = False
     mu_last = 0.0  # shift of the last accepted shifted step: where the next shifts start
     prev_step = None  # the last accepted Newton step (3n,); None at the start, after escapes
     watch = _Watch(best=(asm.energy, x.copy(), asm), stagnation=_Stagnation(r),
@@ -273,7 +277,7 @@ def minimize(system: System, X0, *, tol: float = 1e-8, max_iter: int = 200, call
             break
         crawls += step.regularization.startswith("none") and step.alpha <= CRAWL_CUT
         if max_crawl is not None and crawls >= max_crawl and r > max(tol, run.floor(asm)):
-            status = "stalled"
+            status, crawled = "stalled", True
             notes.append(f"crawling: {crawls} exact Newton steps were cut to "
                          f"{CRAWL_CUT:g} or less (a curved valley)")
             break
@@ -289,7 +293,7 @@ def minimize(system: System, X0, *, tol: float = 1e-8, max_iter: int = 200, call
                           n_factorizations=run.fac.n_factorizations,
                           n_corrected=run.corrected, n_certified=run.certified,
                           timing=run.timing,
-                          terms=asm.terms)
+                          terms=asm.terms, crawled=crawled)
 
 
 # -- setup ------------------------------------------------------------------------------

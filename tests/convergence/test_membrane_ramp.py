@@ -73,3 +73,39 @@ def test_ramp_leaves_the_membrane_at_full_stiffness(setup):
     again = minimize(model.system, res.x, tol=1e-8, force_scale=setup.force_scale)
     assert again.success and again.nit <= 1
     np.testing.assert_allclose(again.energy, res.energy, rtol=1e-12)
+
+
+@pytest.mark.parametrize("plain, ramped", [
+    (dict(status="stalled", crawled=True), True),
+    (dict(status="max_iterations"), True),
+    (dict(status="stalled"), False),  # no descent, or stagnation at the round-off floor
+])
+def test_which_stops_of_plain_newton_get_the_ramp(plain, ramped, monkeypatch):
+    """The ramp shortens a long path: after a crawl or at the iteration limit. A stall of
+    another kind goes to the load ramp directly (at the round-off floor the ramp's last
+    stage would stall again)."""
+    import solver.core.continuation as cont
+    from solver.core.newton import MinimizeResult
+
+    X0 = np.zeros((3, 3))
+    calls = []
+
+    def fake_minimize(system, X, **kw):
+        first = not calls
+        calls.append(kw.get("max_crawl"))
+        if first:
+            return MinimizeResult(x=X, success=False, message=plain["status"], nit=5,
+                                  energy=1.0, residual=1e-3, **plain)
+        return MinimizeResult(x=X, success=True, status="converged", message="converged",
+                              nit=2, energy=1.0, residual=1e-9)
+
+    membrane, loads = [], []
+    monkeypatch.setattr(cont, "minimize", fake_minimize)
+    res, info = cont.solve(None, X0, set_load=loads.append, set_membrane=membrane.append,
+                           tol=1e-8, max_iter=200)
+    assert res.success and calls[0] == cont.MAX_CRAWL
+    if ramped:
+        assert membrane == [*MEMBRANE_STAGES, 1.0] and info["membrane_steps"] == 3
+        assert info["load_steps"] == 0 and loads == [1.0]
+    else:
+        assert membrane == [] and info["membrane_steps"] == 0 and info["load_steps"] >= 1

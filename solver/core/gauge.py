@@ -32,11 +32,22 @@ and a held director (a clamped edge) neither turns nor follows its edge.
 
 from __future__ import annotations
 
+import hashlib
+import threading
+from collections import OrderedDict
+
 import numpy as np
 import scipy.sparse as sp
 
 #: a director whose distances to its edge's ends are within this of the rest ones is at rest
 REST_RTOL = 1e-12
+#: layouts kept by mesh and pattern, for re-solves of the same mesh (a slider's ticks, a
+#: sweep); only of systems of at most _LAYOUT_CACHE_MAX_DOFS unknowns, like
+#: solver.core.linalg's symbolic analyses
+_LAYOUT_CACHE: OrderedDict = OrderedDict()
+_LAYOUT_CACHE_SIZE = 4
+_LAYOUT_CACHE_MAX_DOFS = 100_000
+_LAYOUT_LOCK = threading.Lock()
 
 
 class Reduction:
@@ -157,6 +168,31 @@ class _Layout:
         self._product_key = (P.indptr.copy(), P.indices.copy())
 
 
+def _layout_for(n: int, E: int, edges: np.ndarray, A_pattern: sp.csr_matrix) -> _Layout:
+    """The :class:`_Layout` of the mesh ``edges`` and the pattern, from the cache or built.
+
+    A layout only holds index maps (its product read-out is checked on every use), so
+    systems of the same mesh share it: a re-solve skips building it (a slider tick of
+    setup 1 at preview went 95-99 -> 85-86 ms, bench/interactive.py's drag side by side)."""
+    if 3 * (n + E) > _LAYOUT_CACHE_MAX_DOFS:
+        return _Layout(n, E, edges, A_pattern)
+    h = hashlib.blake2b(np.ascontiguousarray(edges).tobytes(), digest_size=16)
+    h.update(A_pattern.indptr.tobytes())
+    h.update(A_pattern.indices.tobytes())
+    key = (n, E, A_pattern.shape, h.hexdigest())
+    with _LAYOUT_LOCK:
+        lay = _LAYOUT_CACHE.get(key)
+        if lay is not None:
+            _LAYOUT_CACHE.move_to_end(key)
+            return lay
+    lay = _Layout(n, E, edges, A_pattern)
+    with _LAYOUT_LOCK:
+        _LAYOUT_CACHE[key] = lay
+        while len(_LAYOUT_CACHE) > _LAYOUT_CACHE_SIZE:
+            _LAYOUT_CACHE.popitem(last=False)
+    return lay
+
+
 def _block_pattern(brow: np.ndarray, bcol: np.ndarray, N: int):
     """Sorting order, indptr and indices of the blocks (brow[k], bcol[k]) of an N x N
     block matrix (no duplicates)."""
@@ -275,7 +311,7 @@ class DirectorGauge:
         blocks = np.concatenate([np.broadcast_to(np.eye(3), (n, 3, 3)), Da, Db, Du])
         lay = self._layout
         if lay is None or lay.key != (A_pattern.shape, A_pattern.nnz):
-            lay = self._layout = _Layout(n, E, self.edges, A_pattern)
+            lay = self._layout = _layout_for(n, E, self.edges, A_pattern)
         shape = (3 * (n + E), 3 * (n + E))
         Tb = sp.bsr_matrix((blocks[lay.t_order], lay.t_indices, lay.t_indptr), shape=shape)
         Tt = sp.bsr_matrix((blocks[lay.tt_order].transpose(0, 2, 1), lay.tt_indices,

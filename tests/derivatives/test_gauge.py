@@ -167,3 +167,25 @@ def test_diagnostics_report_the_factored_unknowns():
     d = solver.simulate(cases.setup1()).diagnostics
     edges = d["dofs"] // 3 - d["vertices"]
     assert d["factored_dofs"] == 3 * d["vertices"] + edges
+
+
+def test_models_of_one_mesh_share_the_layout_and_reduce_alike(shaped):
+    """The layout (index maps of the reduction) is cached by mesh and pattern: a second
+    model of the same mesh reuses it, and reduces the same matrix to the same entries as
+    a layout built afresh."""
+    from solver.core.gauge import _Layout
+
+    model, X = shaped
+    other = sys.modules["solver.simulate"].prepare(cases.setup1(thickness=0.3)).model
+    held = np.array([0, 1, 2], dtype=np.int64)
+    A = model.system.assemble(X, order=2).hessian
+    red = model.system.gauge.basis(X, held, A)
+    assert other.system.gauge.basis(X, held, A).layout is red.layout
+    gz = model.system.gauge
+    fresh = _Layout(gz.n, gz.E, gz.edges, A)
+    cached = red.reduce(A)
+    red.layout = fresh
+    again = red.reduce(A)
+    np.testing.assert_array_equal(cached.indptr, again.indptr)
+    np.testing.assert_array_equal(cached.indices, again.indices)
+    np.testing.assert_array_equal(cached.data, again.data)

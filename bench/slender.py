@@ -4,8 +4,9 @@ Plies of 0.1-0.5 mm prepreg on panels of 10 cm to 1 m (L/t 300-3000), curvature 
 length up to ~27 rad, fiber angles anywhere, plates, ribbons, a free-form outline with a
 hole and cutters, a pixel matrix of mixed angles, 2-6 plies. Each at the presets asked for,
 printing status, Newton iterations (all of them, load steps included), factorizations,
-load steps, membrane-ramp stages (``memb``), steps taken along the second-order corrected
-curve, vertices, time, and the slenderness L/t and k L of the result. Target: converged
+load steps, membrane-ramp stages (``memb``), the Newton iterations of the preview solve a
+crawling finer mesh restarted from (``coarse``; not in ``it``), steps taken along the
+second-order corrected curve, vertices, time, and the slenderness L/t and k L of the result. Target: converged
 within 40 iterations.
 
     python bench/slender.py [--presets preview,default] [--cases a,b] [--reference]
@@ -67,6 +68,7 @@ def run(name: str, preset: str, scene: dict | None = None) -> dict:
     return dict(case=name, preset=preset, status=r.status, iterations=r.iterations,
                 factorizations=d["factorizations"], load_steps=d["load_steps"],
                 membrane_steps=d.get("membrane_steps", 0),
+                coarse_iterations=(d.get("coarse_start") or {}).get("iterations", 0),
                 corrected=d.get("corrected_steps"), vertices=d["vertices"], time_s=dt,
                 size=d["mesh_size"]["size"], size_bound=d["mesh_size"]["bound"],
                 L_over_t=span / thick, kL=max(abs(r.summary.k1), abs(r.summary.k2)) * span,
@@ -88,7 +90,7 @@ def main():
     rows = []
     print(f"solver: {solver.__file__}")
     print(f"{'case':22s} {'preset':8s} {'verts':>6s} {'status':15s} {'it':>5s} {'fact':>5s} "
-          f"{'steps':>5s} {'memb':>5s} {'corr':>5s} {'time':>7s} {'L/t':>6s} {'kL':>6s} {'k1':>8s} {'k2':>8s}")
+          f"{'steps':>5s} {'memb':>5s} {'coarse':>6s} {'corr':>5s} {'time':>7s} {'L/t':>6s} {'kL':>6s} {'k1':>8s} {'k2':>8s}")
     for name in args.cases.split(","):
         for preset in args.presets.split(","):
             r = run(name, preset)
@@ -96,7 +98,8 @@ def main():
             corr = "-" if r["corrected"] is None else str(r["corrected"])
             print(f"{name:22s} {preset:8s} {r['vertices']:6d} {r['status']:15s} "
                   f"{r['iterations']:5d} {r['factorizations']:5d} {r['load_steps']:5d} "
-                  f"{r['membrane_steps']:5d} {corr:>5s} {r['time_s']:6.2f}s "
+                  f"{r['membrane_steps']:5d} {r['coarse_iterations']:6d} {corr:>5s} "
+                  f"{r['time_s']:6.2f}s "
                   f"{r['L_over_t']:6.0f} {r['kL']:6.1f} "
                   f"{r['k1']:8.4f} {r['k2']:8.4f}", flush=True)
             if args.reference:  # on the panel's own mesh (a preset's size follows curvature)
@@ -106,10 +109,12 @@ def main():
                          ref_vertices=ref["vertices"], ref_status=ref["status"],
                          time_vs_ref=r["time_s"] / ref["time_s"])
                 print(f"{'  0/90 top-only':22s} {preset:8s} {ref['vertices']:6d} "
-                      f"{ref['status']:15s} {ref['iterations']:5d} {'':5s} {'':5s} {'':5s} {'':5s} "
+                      f"{ref['status']:15s} {ref['iterations']:5d} {'':5s} {'':5s} {'':5s} {'':6s} {'':5s} "
                       f"{ref['time_s']:6.2f}s   panel / reference time: "
                       f"{r['time_vs_ref']:.2f}x", flush=True)
-    ok = [r for r in rows if r["status"] == "converged" and r["iterations"] <= 40]
+    # the target counts a coarse solve's iterations too
+    ok = [r for r in rows if r["status"] == "converged"
+          and r["iterations"] + r["coarse_iterations"] <= 40]
     print(f"converged within 40 iterations: {len(ok)} of {len(rows)}; "
           f"median iterations {sorted(r['iterations'] for r in rows)[len(rows) // 2]}; "
           f"total time {sum(r['time_s'] for r in rows):.1f} s")

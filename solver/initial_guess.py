@@ -61,17 +61,24 @@ def linear_guess(rest: np.ndarray, s_star: np.ndarray, area: np.ndarray,
         d = 1e-6 * surf.span
         du = surf(mid + [d, 0.0]) - surf(mid - [d, 0.0])
         dv = surf(mid + [0.0, d]) - surf(mid - [0.0, d])
-        nrm = np.cross(du, dv)
-        chord = X[hi] - X[lo]
-        t = chord / np.linalg.norm(chord, axis=1, keepdims=True)
-        nrm -= np.sum(nrm * t, axis=1, keepdims=True) * t
-        nrm /= np.linalg.norm(nrm, axis=1, keepdims=True)
-        ell = np.linalg.norm(rest[hi] - rest[lo], axis=1)
-        # the rest apex is on the left of lo -> hi (solver.laminate.model): z x t there, n x t here
-        X[n + np.arange(len(edges))] = (0.5 * (X[lo] + X[hi])
-                                        + (np.sqrt(3.0) / 2.0) * ell[:, None]
-                                        * np.cross(nrm, t))
+        place_directors(X, rest, n, edges, np.cross(du, dv))
     return X
+
+
+def place_directors(X: np.ndarray, rest: np.ndarray, n: int, edges: np.ndarray,
+                    normal: np.ndarray) -> None:
+    """Set the directors of ``X`` (N, 3; mesh vertices first, then one director per edge,
+    :mod:`solver.laminate.model`) in place so that each mid-edge normal is ``normal``
+    (E, 3, any length; only its part across the edge's chord counts)."""
+    lo, hi = edges[:, 0], edges[:, 1]
+    chord = X[hi] - X[lo]
+    t = chord / np.linalg.norm(chord, axis=1, keepdims=True)
+    nrm = normal - np.sum(normal * t, axis=1, keepdims=True) * t
+    nrm /= np.linalg.norm(nrm, axis=1, keepdims=True)
+    ell = np.linalg.norm(rest[hi] - rest[lo], axis=1)
+    # the rest apex is on the left of lo -> hi (solver.laminate.model): z x t there, n x t here
+    X[n + np.arange(len(edges))] = (0.5 * (X[lo] + X[hi])
+                                    + (np.sqrt(3.0) / 2.0) * ell[:, None] * np.cross(nrm, t))
 
 
 def _one_stack(C: np.ndarray, s_star: np.ndarray) -> bool:

@@ -41,6 +41,7 @@ from .laminate.clt import Laminate
 from .laminate.fields import PlyFields, ply_fields
 from .laminate.model import ShellModel, build_shell_model
 from .mesh_size import MeshSize, mesh_size
+from .prolong import prolong
 from .result import Result
 from .scene.checks import parse_scene
 from .scene.limits import Limits
@@ -53,6 +54,9 @@ __all__ = ["DEFAULT_MAX_VERTICES", "STRESS_SCALE", "Setup", "build_laminate", "p
 
 DEFAULT_MAX_VERTICES = 200_000
 LENGTH_M = {"mm": 1e-3, "cm": 1e-2, "m": 1.0}  # metres per unit
+#: a crawling mesh this much finer than the preview (edge length) restarts from the
+#: preview's equilibrium (_coarse_start)
+COARSE_RATIO = 0.7
 
 
 @dataclass
@@ -188,8 +192,12 @@ def simulate(scene, *, progress=None, cancel=None, max_vertices: int | None = No
                           energy=info["energy"], elapsed_s=time.perf_counter() - t0))
         return bool(cancel()) if cancel is not None else False
 
+    coarse: dict = {}
     res, cont = solve(model.system, X0, set_load=model.shell.set_load,
                       set_membrane=model.shell.set_membrane,
+                      coarse_start=_coarse_start(st, coarse, cancel=cancel, limits=limits,
+                                                 linear_solver=linear_solver,
+                                                 initial_guess=initial_guess),
                       tol=sc.solver.tolerance, max_iter=sc.solver.max_iterations,
                       callback=callback, force_scale=scale, linear_solver=linear_solver,
                       fixed=build.fixed, start_for_load=start_for_load, enabled=continuation)
@@ -235,6 +243,7 @@ def simulate(scene, *, progress=None, cancel=None, max_vertices: int | None = No
             solver_timing=res.timing, assembled_terms=res.terms, stable=res.stable,
             initial_guess=initial_guess, load_steps=cont["load_steps"],
             membrane_steps=cont["membrane_steps"],
+            coarse_start=coarse or None,
             plain_newton_status=cont["plain_status"],
             start="warm" if start_info and start_info["used"] else cold,
             warm_start=start_info,
@@ -244,6 +253,35 @@ def simulate(scene, *, progress=None, cancel=None, max_vertices: int | None = No
         result.set_warm_start(WarmStart.of(rest=mesh.vertices, faces=mesh.faces, x=res.x,
                                            summary=an.summary, guess=build.X0))
     return result
+
+
+def _coarse_start(st: Setup, info: dict, **kw):
+    """``coarse_start`` of :func:`solver.core.continuation.solve` for a mesh finer than the
+    preview (by :data:`COARSE_RATIO` in edge length), else None: the same scene solved at
+    preview and prolonged onto this mesh (:mod:`solver.prolong`). ``info`` receives that
+    solve's ``vertices``, ``iterations``, ``status`` and ``time_s``. Not for a scene with
+    held DOFs (their values would come from the other mesh)."""
+    sc = st.scene
+    if st.build.fixed is not None:
+        return None
+    preview = sc.model_copy(update={"mesh": sc.mesh.model_copy(update=dict(
+        preset="preview", size=None, target_error=None, estimate_error=False))})
+    if st.size.size >= COARSE_RATIO * mesh_size(preview, panel=st.panel, active=st.active).size:
+        return None
+
+    def start():
+        t0 = time.perf_counter()
+        r = simulate(preview, **kw)
+        info.update(vertices=int(r.diagnostics["vertices"]), iterations=r.iterations,
+                    status=r.status, time_s=time.perf_counter() - t0)
+        if r.status != "converged":
+            return None
+        m = st.model
+        return prolong(coarse_rest=r.mesh.rest, coarse_x=r.mesh.vertices,
+                       coarse_faces=r.mesh.faces, rest=m.rest, faces=st.mesh.faces,
+                       elements=m.shell.elements, n_mesh=m.n_mesh, edges=m.edges)
+
+    return start
 
 
 def _target_error(scene):

@@ -51,8 +51,8 @@ MEMBRANE_MAX_STEPS = 8
 
 
 def solve(system, X0, *, set_load, tol, max_iter, callback=None, force_scale=None, fixed=None,
-          linear_solver="auto", start_for_load=None, enabled=True, set_membrane=None
-          ) -> tuple[MinimizeResult, dict]:
+          linear_solver="auto", start_for_load=None, enabled=True, set_membrane=None,
+          coarse_start=None) -> tuple[MinimizeResult, dict]:
     """Newton from ``X0``; if that fails (not cancelled), continuation: first in the
     membrane stiffness (when ``set_membrane`` is given), then in the load.
 
@@ -62,7 +62,9 @@ def solve(system, X0, *, set_load, tol, max_iter, callback=None, force_scale=Non
     early when it crawls (``minimize(max_crawl=MAX_CRAWL)``), and the membrane ramp
     (:data:`MEMBRANE_STAGES`, each stage from the last one's equilibrium, the first from
     ``X0``, all at full load) is tried before the load ramp when plain Newton crawled or
-    reached its iteration limit.
+    reached its iteration limit. ``coarse_start()``, if given, is tried first after a
+    crawl: a start (N, 3) from a coarser mesh's equilibrium (:mod:`solver.prolong`), or
+    None; Newton from it either converges or hands over to the membrane ramp.
 
     Returns the result (the full-load one when continuation succeeds) and a dict with
     ``load_steps`` and ``membrane_steps`` (0 when plain Newton sufficed), ``plain_status``
@@ -79,7 +81,8 @@ def solve(system, X0, *, set_load, tol, max_iter, callback=None, force_scale=Non
     plain = minimize(system, X0, tol=tol,
                      max_iter=min(max_iter, PLAIN_BUDGET) if enabled else max_iter,
                      max_crawl=MAX_CRAWL if ramp else None, **kw)
-    info = dict(load_steps=0, membrane_steps=0, plain_status=plain.status, load=1.0)
+    info = dict(load_steps=0, membrane_steps=0, coarse_start=False, plain_status=plain.status,
+                load=1.0)
     if plain.success or plain.status == "cancelled" or not enabled:
         return plain, info
     budget = max(STEP_MIN, min(max_iter, STEP_BUDGET))
@@ -87,6 +90,15 @@ def solve(system, X0, *, set_load, tol, max_iter, callback=None, force_scale=Non
     why = _headline(plain.message) + (", crawling along a curved valley"
                                       if plain.crawled else "")
     plain_note = f"plain Newton {plain.status} ({why})"
+    Xc = coarse_start() if plain.crawled and coarse_start is not None else None
+    if Xc is not None:
+        r = minimize(system, Xc, tol=tol, max_iter=budget, **kw)
+        runs.append(r)
+        info["coarse_start"] = True
+        note = f"{plain_note}, so Newton started again from the coarser mesh's equilibrium"
+        if r.success or r.status == "cancelled":
+            return _finish(runs, t_start, r, r.success, 1.0 if r.success else 0.0, note, 0), info
+        plain_note += f"; from the coarser mesh's equilibrium {_headline(r.message)}"
     # the ramp shortens a long path; a stall at round-off or without descent is not one
     if ramp and (plain.crawled or plain.status == "max_iterations"):
         last, steps, reached = _membrane_ramp(system, X0, set_membrane, runs, tol, budget, kw)
@@ -192,7 +204,7 @@ def _finish(runs: list, t_start: float, last: MinimizeResult, reached: bool, lam
     head = (f"cancelled after {nit} iterations at residual {best.residual:.2e}"
             if status == "cancelled" else with_total(best.message, nit))
     reach = (f"{note}, and continuation reached only {lam:.3g} of the eigenstrain load"
-             if load else f"{note}, and did not reach the full stiffness")
+             if load else f"{note}, and did not converge")
     msg = f"{head}; {reach} ({nit} iterations in all)"
     res = whole(best, message=msg, status=status, success=False)
     if not np.all(np.isfinite(res.x)):  # pragma: no cover - minimize never returns these

@@ -256,20 +256,21 @@ def simulate(scene, *, progress=None, cancel=None, max_vertices: int | None = No
 
 
 def _coarse_start(st: Setup, info: dict, **kw):
-    """``coarse_start`` of :func:`solver.core.continuation.solve` for a mesh finer than the
-    preview (by :data:`COARSE_RATIO` in edge length), else None: the same scene solved at
-    preview and prolonged onto this mesh (:mod:`solver.prolong`). ``info`` receives that
+    """``coarse_start`` of :func:`solver.core.continuation.solve`: for a mesh finer than
+    the preview (by :data:`COARSE_RATIO` in edge length) the same scene solved at preview
+    and prolonged onto this mesh (:mod:`solver.prolong`), else None. ``info`` receives that
     solve's ``vertices``, ``iterations``, ``status`` and ``time_s``. Not for a scene with
     held DOFs (their values would come from the other mesh)."""
     sc = st.scene
     if st.build.fixed is not None:
         return None
-    preview = sc.model_copy(update={"mesh": sc.mesh.model_copy(update=dict(
-        preset="preview", size=None, target_error=None, estimate_error=False))})
-    if st.size.size >= COARSE_RATIO * mesh_size(preview, panel=st.panel, active=st.active).size:
-        return None
 
-    def start():
+    def start():  # called only after a crawl: the sizing is not paid by every solve
+        preview = sc.model_copy(update={"mesh": sc.mesh.model_copy(update=dict(
+            preset="preview", size=None, target_error=None, estimate_error=False))})
+        h = mesh_size(preview, panel=st.panel, active=st.active).size
+        if st.size.size >= COARSE_RATIO * h:
+            return None
         t0 = time.perf_counter()
         r = simulate(preview, **kw)
         info.update(vertices=int(r.diagnostics["vertices"]), iterations=r.iterations,

@@ -97,7 +97,7 @@ def solve(system, X0, *, set_load, tol, max_iter, callback=None, force_scale=Non
         info["coarse_start"] = True
         note = f"{plain_note}, so Newton started again from the coarser mesh's equilibrium"
         if r.success or r.status == "cancelled":
-            return _finish(runs, t_start, r, r.success, 1.0 if r.success else 0.0, note, 0), info
+            return _finish(runs, t_start, r, r.success, note), info
         plain_note += f"; from the coarser mesh's equilibrium {_headline(r.message)}"
     # the ramp shortens a long path; a stall at round-off or without descent is not one
     if ramp and (plain.crawled or plain.status == "max_iterations"):
@@ -105,8 +105,7 @@ def solve(system, X0, *, set_load, tol, max_iter, callback=None, force_scale=Non
         info["membrane_steps"] = steps
         note = f"the membrane stiffness was ramped in {steps} steps"
         if reached or last.status == "cancelled":
-            return _finish(runs, t_start, last, reached, 1.0 if reached else 0.0,
-                           f"{plain_note}, so {note}", steps), info
+            return _finish(runs, t_start, last, reached, f"{plain_note}, so {note}"), info
         plain_note += f"; {note}, which did not converge ({_headline(last.message)})"
 
     lam, inc = 0.0, 0.25
@@ -134,8 +133,7 @@ def solve(system, X0, *, set_load, tol, max_iter, callback=None, force_scale=Non
     set_load(1.0)
     info.update(load_steps=steps, load=lam)
     note = f"{plain_note}, so the eigenstrain was ramped in {steps} load steps"
-    return _finish(runs, t_start, last, lam >= 1.0 and last.success, lam, note, steps,
-                   load=True), info
+    return _finish(runs, t_start, last, lam >= 1.0 and last.success, note, lam=lam), info
 
 
 def _membrane_ramp(system, X0, set_membrane, runs: list, tol: float, budget: int, kw: dict
@@ -176,11 +174,12 @@ def _membrane_ramp(system, X0, set_membrane, runs: list, tol: float, budget: int
     return last, steps, not targets and last.success
 
 
-def _finish(runs: list, t_start: float, last: MinimizeResult, reached: bool, lam: float,
-            note: str, steps: int, load: bool = False) -> MinimizeResult:
+def _finish(runs: list, t_start: float, last: MinimizeResult, reached: bool, note: str,
+            lam: float | None = None) -> MinimizeResult:
     """One result for the whole solve (plain attempt, then every continuation run): the
     last run's when the continuation ``reached`` full load and stiffness converged, else
-    an honest failure at the best full-problem iterate."""
+    an honest failure at the best full-problem iterate. ``lam``: the load the load ramp
+    reached (None after a restart or the membrane ramp, which run at full load)."""
     plain = runs[0]
     history = list(plain.history)
     for r in runs[1:]:
@@ -199,12 +198,12 @@ def _finish(runs: list, t_start: float, last: MinimizeResult, reached: bool, lam
         return whole(last, message=msg)
     # honest failure: the best iterate of the full problem is the plain attempt's unless
     # the load ramp reached full load (a softened membrane's iterate is not one)
-    best = plain if (lam < 1.0 or not load) else last
+    best = last if lam is not None and lam >= 1.0 else plain
     status = "cancelled" if last.status == "cancelled" else best.status
     head = (f"cancelled after {nit} iterations at residual {best.residual:.2e}"
             if status == "cancelled" else with_total(best.message, nit))
     reach = (f"{note}, and continuation reached only {lam:.3g} of the eigenstrain load"
-             if load else f"{note}, and did not converge")
+             if lam is not None else f"{note}, and did not converge")
     msg = f"{head}; {reach} ({nit} iterations in all)"
     res = whole(best, message=msg, status=status, success=False)
     if not np.all(np.isfinite(res.x)):  # pragma: no cover - minimize never returns these

@@ -31,6 +31,7 @@ from shapely.geometry import Polygon
 from . import effects
 from .analysis import analyze, energy_terms
 from .core.continuation import solve
+from .core.threads import with_solver_threads
 from .error_estimate import richardson_estimate
 from .geometry.intersection import self_intersections
 from .geometry.meshing import PanelMesh, build_mesh
@@ -120,6 +121,7 @@ def prepare(scene, *, max_vertices: int | None = None, limits: Limits | None = N
                  time.perf_counter() - t0, size)
 
 
+@with_solver_threads
 def simulate(scene, *, progress=None, cancel=None, max_vertices: int | None = None,
              initial_guess: str = "linear", linear_solver: str = "auto",
              continuation: bool = True, limits: Limits | None = None,

@@ -48,6 +48,7 @@ from .linalg import Factorizer, NotPositiveDefinite
 from .linesearch import backtrack_curve
 from .stability import escape_saddle, is_positive_definite
 from .system import Assembly, System
+from .threads import with_solver_threads
 
 STATUSES = ("converged", "max_iterations", "stalled", "cancelled")
 MAX_MODELS = 25  # model Hessians tried per iteration before the solver gives up
@@ -155,6 +156,7 @@ class MinimizeResult:
         return self.energy
 
 
+@with_solver_threads
 def minimize(system: System, X0, *, tol: float = 1e-8, max_iter: int = 200, callback=None,
              force_scale: float | None = None, fixed=None, hessian: str = "exact",
              linear_solver: str = "auto", check_stability: bool = True,

@@ -38,6 +38,11 @@ _POOL: OrderedDict[int, MidedgeState] = OrderedDict()
 _POOL_LOCK = threading.Lock()
 _POOL_SIZE = 4
 
+#: elements up to which a Shell keeps the measures and Jacobian of its last evaluation of
+#: order >= 1, for the step correction at the same point (:meth:`Shell.remainder_force`,
+#: called right after the assembly at that iterate): 114 floats an element, 36 MB here
+_KEEP_MAX_ELEMENTS = 40_000
+
 
 def _state(states: dict, k: int) -> MidedgeState:
     """The buffers of a k-element chunk from ``states``, made if missing."""
@@ -102,6 +107,8 @@ class Shell(Term):
             material = QuadraticLaminate(C, s_star, frustration, n_elements=m)
         self.material = material
         self.load = 1.0
+        # the last order >= 1 evaluation's point X (n, 3), s (m, 6) and J (m, 6, 18), or None
+        self._kept: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         if name:
             self.name = name
 
@@ -171,11 +178,14 @@ class Shell(Term):
         e = np.empty(m)
         g = np.empty((m, NDOF))  # left unfilled at order 0
         H = np.empty((m, NDOF, NDOF)) if order >= 2 else np.empty((0, NDOF, NDOF))
+        keep = self._keep_buffers(order)
         for start in range(0, m, _CHUNK):
             sl = slice(start, min(start + _CHUNK, m))
             state = _state(states, sl.stop - sl.start)
             s, J, state = self.kinematics.measures(X[self.elements[sl]], order, rows=sl,
                                                    state=state)
+            if keep is not None:
+                keep[1][sl], keep[2][sl] = s, J
             psi, S, D = self.material.evaluate(s, order, rows=sl)
             a = A[sl]
             np.multiply(a, psi, out=e[sl])
@@ -188,9 +198,35 @@ class Shell(Term):
             if order == 1:
                 continue
             self.kinematics.hessian(state, w, a[:, None, None] * D, out=H[sl])
+        if keep is not None:
+            keep[0][...] = X[: keep[0].shape[0]]  # the rows the elements read
+            self._kept = keep
         if order == 0:
             return Evaluation(e)
         return Evaluation(e, g.reshape(m, 6, 3), H if order >= 2 else None)
+
+    def _keep_buffers(self, order):
+        """Buffers (X, s, J) to keep this evaluation's measures in (the last kept ones,
+        invalidated until this evaluation completes), or None: order 0, or too many
+        elements."""
+        m = self.elements.shape[0]
+        if order < 1 or m > _KEEP_MAX_ELEMENTS:
+            return None
+        kept, self._kept = self._kept, None
+        if kept is None:
+            n = int(self.elements.max()) + 1 if m else 0
+            kept = (np.empty((n, 3)), np.empty((m, 6)), np.empty((m, 6, NDOF)))
+        return kept
+
+    def _kept_at(self, X):
+        """The kept (s, J) if the last evaluation of order >= 1 was at ``X``, else None."""
+        kept = self._kept
+        if kept is None:
+            return None
+        Xk = kept[0]
+        if X.shape[0] < Xk.shape[0] or not np.array_equal(X[: Xk.shape[0]], Xk):
+            return None
+        return kept[1], kept[2]
 
     def remainder_force(self, X, P):
         """Element forces (m, 6, 3) ``A J^T D r`` of the measures' nonlinear remainder
@@ -206,13 +242,18 @@ class Shell(Term):
         m = self.elements.shape[0]
         A = self.kinematics.area
         out = np.empty((m, NDOF))
+        kept = self._kept_at(X)  # the assembly at X (the iterate) computed s and J already
         for start in range(0, m, _CHUNK):
             sl = slice(start, min(start + _CHUNK, m))
             xe, pe = X[self.elements[sl]], P[self.elements[sl]]
             state = _state(states, sl.stop - sl.start)
-            s0, J, _ = self.kinematics.measures(xe, 1, rows=sl, state=state)
-            # the order-0 call below rewrites the state's measures but not J (MidedgeState)
-            s0 = s0.copy()
+            if kept is not None:
+                s0, J = kept[0][sl], kept[1][sl]
+            else:
+                s0, J, _ = self.kinematics.measures(xe, 1, rows=sl, state=state)
+                # the order-0 call below rewrites the state's measures but not J
+                # (MidedgeState)
+                s0 = s0.copy()
             s1 = self.kinematics.measures(xe + pe, 0, rows=sl, state=state)[0]
             r = s1 - s0 - np.einsum("mvd,md->mv", J, pe.reshape(len(pe), NDOF))
             D = self.material.evaluate(s0, 2, rows=sl)[2]

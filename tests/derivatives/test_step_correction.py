@@ -83,3 +83,22 @@ def test_spring_remainder_force_is_k_times_the_length_remainder():
     r = (dp @ dp - (u @ dp) ** 2) / (2 * L)
     np.testing.assert_allclose(f[0, 1], k * r * u, rtol=1e-3)
     np.testing.assert_allclose(f[0, 0], -k * r * u, rtol=1e-3)
+
+
+def test_kept_measures_give_the_same_remainder_force_and_never_a_stale_one():
+    """The shell keeps the measures and Jacobian of its last evaluation of order >= 1
+    for the correction at that point: the same force bit for bit as computing them
+    afresh, and at any other point (or after the kept point moved) they are not used."""
+    term, X = curved_shell()
+    P = 1e-3 * rng.standard_normal(X.shape)
+    fresh = term.remainder_force(X, P)  # nothing kept yet
+    term.evaluate(X, order=2)
+    assert term._kept_at(X) is not None
+    np.testing.assert_array_equal(term.remainder_force(X, P), fresh)
+    Y = X + 1e-2 * rng.standard_normal(X.shape)
+    assert term._kept_at(Y) is None
+    term.evaluate(Y, order=0)  # a line-search energy: the kept point stays X
+    np.testing.assert_array_equal(term.remainder_force(X, P), fresh)
+    term.evaluate(Y, order=1)  # now Y's are kept
+    assert term._kept_at(X) is None
+    np.testing.assert_array_equal(term.remainder_force(X, P), fresh)

@@ -108,31 +108,74 @@ class System:
                 _PATTERN_CACHE.popitem(last=False)
 
     def _compute_pattern(self):
-        N = 3 * self.n
-        keys = [np.arange(N, dtype=np.int64) * (N + 1)]  # the diagonal
+        """The CSR pattern of the Hessian and each term's map into its data.
+
+        Built at the level of vertex pairs, then expanded: every term couples all three
+        coordinates of its vertices, so the pattern is made of dense 3 x 3 blocks (plus the
+        diagonal of a vertex no term touches). Sorting the k^2 vertex pairs of each
+        element instead of its 9 k^2 DOF pairs is what makes this fast (measured in one
+        process: 352 -> 75 ms at 1,747 vertices, 26 -> 7.5 ms at setup 1's preview; the
+        same arrays, ``tests/invariance/test_pattern.py``).
+
+        Layout: block row i (vertex i) has ``cb[i]`` blocks, sorted by column; DOF row
+        3 i + c holds, for each block (i, j) in turn, the columns 3 j, 3 j + 1, 3 j + 2. So
+        entry (3 i + c, 3 j + c') of the t-th block of row i sits at
+        ``start[i] + 3 cb[i] c + 3 t + c'``, with ``start[i]`` = 9 x the blocks of the rows
+        before i.
+        """
+        n, N = self.n, 3 * self.n
+        pairs, counts = [], []
+        touched = np.zeros(n, dtype=bool)
         for t in self.terms:
             el = np.asarray(t.elements, dtype=np.int64)
-            if el.size == 0:
+            counts.append(el.size * el.shape[1] if el.size else 0)
+            if el.size:
+                pairs.append((el[:, :, None] * n + el[:, None, :]).ravel())
+                touched[el.ravel()] = True
+        # a vertex in no term still gets its three diagonal entries, as a full block
+        # would add explicit off-diagonal zeros: those rows are built apart (below)
+        lone = np.flatnonzero(~touched)
+        allpairs = np.concatenate(pairs) if pairs else np.zeros(0, dtype=np.int64)
+        ublk, inv = np.unique(allpairs, return_inverse=True)
+        br, bc = ublk // n, ublk % n
+        cb = np.bincount(br, minlength=n)  # blocks per block row
+        first = np.concatenate([[0], np.cumsum(cb)[:-1]])  # first block of each row
+        rank = np.arange(len(ublk)) - first[br]  # position of a block in its row
+        # entries per DOF row: 3 per block, or 1 for a lone vertex's diagonal
+        row_len = np.repeat(np.where(touched, 3 * cb, 1), 3)
+        indptr = np.concatenate([[0], np.cumsum(row_len)]).astype(np.int64)
+        base = indptr[3 * br] + 3 * rank  # position of block u's (c = 0, c' = 0) entry
+        stride = 3 * cb[br]  # from one row of a block to the next
+        c = np.arange(3)
+        # columns: row 3 i + c of a touched vertex lists 3 j + c' over its blocks (i, j)
+        nnz = int(indptr[-1])
+        cols = np.empty(nnz, dtype=np.int64)
+        pos = base[:, None, None] + stride[:, None, None] * c[None, :, None] + c[None, None, :]
+        cols[pos.ravel()] = np.broadcast_to(3 * bc[:, None, None] + c[None, None, :],
+                                            pos.shape).ravel()
+        lone_pos = indptr[3 * lone[:, None] + c].ravel()
+        cols[lone_pos] = (3 * lone[:, None] + c).ravel()
+        rows = np.repeat(np.arange(N, dtype=np.int64), row_len)
+        maps, start = [], 0
+        for t, cnt in zip(self.terms, counts, strict=True):
+            if not cnt:
+                maps.append(np.zeros(0, dtype=np.int64))
                 continue
-            dof = (3 * el[:, :, None] + np.arange(3)).reshape(el.shape[0], -1)
-            keys.append((dof[:, :, None] * N + dof[:, None, :]).ravel())
-        allkeys = np.concatenate(keys)
-        uniq, inv = np.unique(allkeys, return_inverse=True)
-        rows = uniq // N
-        cols = uniq % N
-        indptr = np.zeros(N + 1, dtype=np.int64)
-        np.add.at(indptr, rows + 1, 1)
-        indptr = np.cumsum(indptr)
-        # Split the inverse map per block: first N entries are the diagonal.
-        maps, start = [], N
-        for t in self.terms:
-            cnt = t.elements.size * 9 * t.elements.shape[1] if t.elements.size else 0
-            maps.append(inv[start : start + cnt])
+            m, k = t.elements.shape
+            U = inv[start:start + cnt].reshape(m, k, 1, k, 1)
+            # entry (e, 3 a + c, 3 b + c') of the term's (m, 3k, 3k) blocks
+            maps.append((base[U] + stride[U] * c[None, None, :, None, None]
+                         + c[None, None, None, None, :]).ravel())
             start += cnt
+        diag_pos = np.empty(N, dtype=np.int64)
+        dblk = np.flatnonzero(br == bc)  # the diagonal block of every touched vertex
+        diag_pos[(3 * br[dblk][:, None] + c).ravel()] = (
+            base[dblk][:, None] + (stride[dblk][:, None] + 1) * c).ravel()
+        diag_pos[(3 * lone[:, None] + c).ravel()] = lone_pos
         # a cached pattern is shared by every system of the same mesh: never written to
         self._pattern = dict(
             indptr=indptr, indices=cols.astype(np.int32 if N < 2**31 else np.int64),
-            rows=rows, nnz=len(uniq), maps=maps, diag_pos=inv[:N],
+            rows=rows, nnz=nnz, maps=maps, diag_pos=diag_pos,
         )
 
     @property

@@ -641,8 +641,10 @@ def _mesh_input(scene: Scene, h: float, extra_points=None, extra_segments=None,
     if has_extra:
         verts, segs = _with_constraints(faces, panel, extra_points if extra_points is not None
                                         else [], extra_segments or [])
-        if len(cKDTree(verts).query_pairs(FEATURE_TOL * diag, output_type="ndarray")):
-            # support points a hair apart (or from the drawing): snap them together
+        if _has_tiny_features(verts, segs, FEATURE_TOL * diag):
+            # support points a hair apart, or a hair off a segment (of the drawing or of a
+            # support): snap them together. Triangle crashes on a vertex 1e-26 off a
+            # segment (a drawn scene of tests/validation/test_vertex_estimate.py)
             grid = 2.0 ** math.ceil(math.log2(SNAP_GRID * diag))
             verts, inv = np.unique(np.round(verts / grid) * grid, axis=0, return_inverse=True)
             segs = np.sort(inv.reshape(-1)[segs], axis=1)

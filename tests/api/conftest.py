@@ -33,23 +33,33 @@ def tiny() -> dict:
     return copy.deepcopy(TINY)
 
 
-def long_scene(size: float = 0.15) -> dict:
-    """A 10 x 10 plate at tolerance 1e-12. At size 0.15 (about 5,700 vertices, over the
-    synchronous limit) meshing and the first Newton iteration alone take several seconds
-    and the solve over ten: long because it is big, not because of how the solver
-    converges. Tests cancel it long before it ends."""
+def _plate(size: float) -> dict:
+    """TINY's stack on a 10 x 10 plate at mesh size ``size``."""
     s = tiny()
     s["surface"] = {"kind": "plate", "length": 10, "width": 10}
     s["mesh"] = {"size": size}
+    return s
+
+
+def long_scene(size: float = 0.15) -> dict:
+    """A 10 x 10 plate of two plies at -45/+45, both shrinking, at tolerance 1e-12. At
+    size 0.15 (about 5,700 vertices, over the synchronous limit) meshing and the first
+    Newton iteration alone take seconds, and the solve about nine iterations (10 s
+    headless on the 2-core machine): long because it is big and frustrated. (TINY's
+    compatible 0/90 stack converged in 2 iterations, 4.5 s, once the solver got faster:
+    too short for the tests that hold a job running.) Tests cancel it long before it ends."""
+    s = _plate(size)
+    for ply, angle in zip(s["plies"], (-45, 45), strict=True):
+        ply["fibers"]["angle"], ply["shrinkage"] = angle, 0.01
     s["solver"] = {"tolerance": 1e-12, "max_iterations": 200}
     return s
 
 
 def medium_scene(size: float = 0.3) -> dict:
-    """The same plate, coarser, at the default tolerance: about 1,500 vertices (size 0.3),
-    a few Newton iterations of a few tenths of a second each, so several progress messages
-    arrive in about 2-3 s; size 0.2 (about 3,200 vertices) doubles that."""
-    s = long_scene(size)
+    """TINY's 0/90 plate, coarser, at the default tolerance: about 1,500 vertices (size
+    0.3), a few Newton iterations of a few tenths of a second each, so several progress
+    messages arrive in about 2-3 s; size 0.2 (about 3,200 vertices) doubles that."""
+    s = _plate(size)
     s["solver"] = {"tolerance": 1e-8}
     return s
 

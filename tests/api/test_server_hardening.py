@@ -184,8 +184,11 @@ def test_second_server_on_the_same_data_dir_refuses_to_start(hard, hard_client):
             assert f"pid {hard.proc.pid}" in out.stderr, out.stderr
             assert "Traceback" not in out.stderr, out.stderr
         now = c.get(f"/v1/jobs/{rec['id']}").json()
-        assert now["state"] == "running" and now["message"] == "", now
-        assert _alive(rec["worker_pid"])
+        if now["state"] == "running":
+            assert now["message"] == "", now
+            assert _alive(rec["worker_pid"])
+        else:  # finished on its own meanwhile (a fast machine): neither failed nor cancelled
+            assert now["state"] == "done" and now["message"].startswith("converged"), now
         assert (hard.data_dir / "server.lock").read_text().strip() == str(hard.proc.pid)
     finally:
         c.delete(f"/v1/jobs/{rec['id']}")

@@ -579,3 +579,27 @@ def test_vertex_estimate_is_total_on_huge_freeform_outlines(scale):
     except SceneError:
         return
     assert meshing.estimate_vertices(parsed) == meshing.UNCOUNTABLE
+
+
+def test_support_point_a_hair_off_a_support_segment_is_meshed():
+    """A support point 2.5e-26 off a support segment (found by the vertex-estimate
+    property test): Triangle crashed on it (segmentation fault) until such points are
+    snapped like points a hair apart. Both the estimate and the mesh now complete."""
+    sc = parse_scene({
+        "surface": {"kind": "plate", "length": 1.0, "width": 0.7625},
+        "plies": [UNIFORM],
+        "effects": {"supports": [
+            {"points": [[-0.4366, -0.3626], [-2.4950859283273002e-26, -0.00006103515625]],
+             "fix": "pin"},
+            {"segment": [[-1.4632851068839042e-71, -0.09161122836149438],
+                         [1.175494351e-38, -2.073010797242165e-243]], "fix": "pin"},
+        ]},
+        "mesh": {"preset": "preview"},
+    })
+    est = estimate_vertices(sc, limit=10**6)
+    from solver.geometry.meshing import _supports
+
+    points, segments = _supports(sc)
+    mesh = build_mesh(sc, extra_points=points, extra_segments=segments)
+    assert 0 < len(mesh.vertices) <= est
+    assert np.all(np.isfinite(mesh.vertices)) and len(mesh.faces) > 0

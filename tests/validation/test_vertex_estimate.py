@@ -39,7 +39,8 @@ def _compare(scene):
     return est, real_vertices(scene)
 
 
-@settings(max_examples=100, deadline=None,
+# 60 drawn scenes (27 s at 100, the suite's slowest test); the seeded test below adds 48
+@settings(max_examples=60, deadline=None,
           suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much,
                                  HealthCheck.data_too_large])
 @given(family=st.sampled_from(sorted(FAMILIES)), data=st.data())

@@ -641,7 +641,9 @@ def _mesh_input(scene: Scene, h: float, extra_points=None, extra_segments=None,
     if has_extra:
         verts, segs = _with_constraints(faces, panel, extra_points if extra_points is not None
                                         else [], extra_segments or [])
-        if _has_tiny_features(verts, segs, FEATURE_TOL * diag):
+        tol = FEATURE_TOL * diag
+        if (len(cKDTree(verts).query_pairs(tol, output_type="ndarray"))
+                or _has_tiny_features(verts, segs, tol)):
             # support points a hair apart, or a hair off a segment (of the drawing or of a
             # support): snap them together. Triangle crashes on a vertex 1e-26 off a
             # segment (a drawn scene of tests/validation/test_vertex_estimate.py)

@@ -603,3 +603,21 @@ def test_support_point_a_hair_off_a_support_segment_is_meshed():
     mesh = build_mesh(sc, extra_points=points, extra_segments=segments)
     assert 0 < len(mesh.vertices) <= est
     assert np.all(np.isfinite(mesh.vertices)) and len(mesh.faces) > 0
+
+
+def test_support_points_a_hair_apart_on_a_lattice_are_merged():
+    """Two support points 5e-23 apart (the shrunk counterexample of the same property
+    test, after the vertex-off-a-segment check had replaced the point-pair one): merged,
+    so the lattice mesh has no degenerate triangle."""
+    sc = parse_scene({
+        "surface": {"kind": "plate", "length": 1.0, "width": 1.0},
+        "plies": [UNIFORM],
+        "effects": {"supports": [{"points": [[0.0, 0.0], [0.0, 5.105647534846948e-23]],
+                                  "fix": "pin"}]},
+        "mesh": {"preset": "preview", "pattern": "regular"},
+    })
+    from solver.geometry.meshing import _supports
+
+    points, segments = _supports(sc)
+    mesh = build_mesh(sc, extra_points=points, extra_segments=segments)
+    assert len(mesh.vertices) == estimate_vertices(sc, limit=10**6)  # lattices: exact

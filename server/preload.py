@@ -4,7 +4,8 @@ Everything a solve uses is imported here once, so a worker costs a fork, not an 
 and the thread-pool controller (:func:`server.threads._controller`, a ~7 ms scan of the
 loaded libraries) is made here, after every library with a thread pool has loaded, so
 each worker inherits it; so is the solver's own (:func:`solver.core.threads.controller`,
-which caps numpy's BLAS during a solve where a worker runs it at more than one thread). Only the fork server imports this module.
+which caps numpy's BLAS during a solve where a worker runs it at more than one thread).
+Only the fork server imports this module.
 """
 
 from __future__ import annotations

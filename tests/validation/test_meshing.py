@@ -13,7 +13,13 @@ from hypothesis import strategies as st
 
 from solver.geometry import meshing
 from solver.geometry.arrangement import pixel_border_lines
-from solver.geometry.meshing import PRESET_FRACTIONS, build_mesh, estimate_vertices, target_size
+from solver.geometry.meshing import (
+    PRESET_FRACTIONS,
+    _supports,
+    build_mesh,
+    estimate_vertices,
+    target_size,
+)
 from solver.laminate.fields import ply_fields
 from solver.laminate.materials import PRESETS
 from solver.scene.checks import parse_scene
@@ -597,8 +603,6 @@ def test_support_point_a_hair_off_a_support_segment_is_meshed():
         "mesh": {"preset": "preview"},
     })
     est = estimate_vertices(sc, limit=10**6)
-    from solver.geometry.meshing import _supports
-
     points, segments = _supports(sc)
     mesh = build_mesh(sc, extra_points=points, extra_segments=segments)
     assert 0 < len(mesh.vertices) <= est
@@ -616,8 +620,6 @@ def test_support_points_a_hair_apart_on_a_lattice_are_merged():
                                   "fix": "pin"}]},
         "mesh": {"preset": "preview", "pattern": "regular"},
     })
-    from solver.geometry.meshing import _supports
-
     points, segments = _supports(sc)
     mesh = build_mesh(sc, extra_points=points, extra_segments=segments)
     assert len(mesh.vertices) == estimate_vertices(sc, limit=10**6)  # lattices: exact

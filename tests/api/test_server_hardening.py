@@ -128,7 +128,9 @@ def test_thread_cap_survives_a_forkserver_restart(hard, hard_client):
     rec = _start_long_job(c, timeout=180.0)
     try:
         assert c.get("/healthz").status_code == 200
-        assert [x for x in _log_lines(hard) if x.get("event") == "forkserver_restart"]
+        # the log line may land a moment after the job runs (written by another thread)
+        assert _poll(lambda: [x for x in _log_lines(hard)
+                              if x.get("event") == "forkserver_restart"], 10.0)
         pid = rec["worker_pid"]
         new = _poll(lambda: _forkserver_of(hard.proc.pid), 30.0)
         assert new is not None and new != old
